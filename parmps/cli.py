@@ -10,7 +10,7 @@ import argparse
 import os
 import sys
 
-from .config import CaseError, load_case, replace_case
+from .config import CaseError, case_warnings, load_case, replace_case
 
 EXIT_INPUT = 2
 
@@ -97,6 +97,9 @@ def main(argv: list[str] | None = None) -> int:
             _check_restart(case, restart, args.restart)
     except CaseError as exc:
         return _fail(str(exc), rank)
+    if rank == 0:
+        for msg in case_warnings(case):
+            print(f"parmps: warning: {msg}", file=sys.stderr, flush=True)
     from mpi4py import MPI
 
     from .ppe import init_petsc

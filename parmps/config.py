@@ -354,6 +354,24 @@ def check_geometry(c: Case) -> None:
                         f"{math.ceil(c.mps.re_laplacian) - d.wall_layers})")
 
 
+# The smallest dt per metre of spacing at which the wedge force has been checked to be
+# converged in dt (5 mm: 0.2 and 0.4 ms agree within 2 %; 0.1 ms grows a pressure mode and reads
+# +52 %, results/validation/investigation.md).
+DT_PER_SPACING_CHECKED = 0.03   # s/m
+
+
+def case_warnings(c: Case) -> list[str]:
+    """Valid but risky settings, one line each (the run goes ahead)."""
+    out = []
+    lo = DT_PER_SPACING_CHECKED * c.domain.spacing
+    if c.time.dt < lo:
+        out.append(f"[time] dt = {c.time.dt:g} s is below {DT_PER_SPACING_CHECKED:g} s/m x "
+                   f"spacing = {lo:.3g} s, where the mixed-source PPE is not converged in dt "
+                   "(a growing pressure mode raises the force; see "
+                   "results/validation/investigation.md)")
+    return out
+
+
 def load_case(path: str) -> Case:
     """Read and validate a case file; CaseError for any unusable file."""
     if os.path.isdir(path):
