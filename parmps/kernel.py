@@ -23,6 +23,12 @@ def weight(r: np.ndarray | float, re: float) -> np.ndarray:
     return np.where(r < re, w, 0.0)
 
 
+def weight_derivative(r: np.ndarray | float, re: float) -> np.ndarray:
+    """dW/dr = -0.85 re / (0.85 r + 0.15 re)^2 for r < re, else 0."""
+    r = np.asarray(r, dtype=float)
+    return np.where(r < re, -0.85 * re / (0.85 * r + 0.15 * re) ** 2, 0.0)
+
+
 def lattice_offsets(l0: float, re: float, dim: int = 2) -> np.ndarray:
     """Offsets of the square-lattice neighbours j != i with |r_ij| < re."""
     m = int(np.ceil(re / l0)) + 1
@@ -43,6 +49,7 @@ class LatticeConstants:
     n0_lap: float      # number density with re_lap (normalises the Laplacian, eq. 5)
     lam: float         # lambda of eq. 6 with re_lap (m^2)
     f0: float          # |F| of eq. 8 (dimensionless) for a surface particle
+    m0: float = 0.0    # -sum W'(r) r with re_n: normalises the kernel-derivative operators
     dim: int = 2
 
 
@@ -64,4 +71,5 @@ def lattice_constants(l0: float, re_n_over_l0: float = 2.1, re_lap_over_l0: floa
     rij = off_n[below]                       # r_j - r_i
     f_vec = (dim / n0) * ((-rij) / r_n[below, None] * w_n[below, None]).sum(axis=0)
     f0 = float(np.linalg.norm(f_vec))
-    return LatticeConstants(l0, re_n, re_lap, n0, n0_lap, lam, f0, dim)
+    m0 = float((-weight_derivative(r_n, re_n) * r_n).sum())
+    return LatticeConstants(l0, re_n, re_lap, n0, n0_lap, lam, f0, m0, dim)

@@ -92,6 +92,66 @@ def divergence(x, u, indptr, indices, re, n0, n_rows):
     return out
 
 
+@numba.njit(cache=True, inline="always")
+def _dw(r, re):
+    """-dW/dr (positive inside re)."""
+    q = 0.85 * r + 0.15 * re
+    return 0.85 * re / (q * q) if r < re else 0.0
+
+
+@numba.njit(cache=True)
+def divergence_kernel(x, u, indptr, indices, re, m0, n_rows):
+    """<div u>_i = (D / m0) sum_j |W'(r_ij)| (u_j - u_i) . r_ij / |r_ij|,  m0 = sum |W'(r)| r on
+    the lattice: exact for linear u there, and -(m0 / D n0) times it is Dn_i/Dt, the rate of
+    change of the number density (Khayyer & Gotoh 2009's source), so a field with zero
+    divergence leaves n* = n to first order."""
+    out = np.zeros(n_rows)
+    for i in range(n_rows):
+        s = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            r = np.hypot(dx, dy)
+            if r < re and r > 0.0:
+                s += _dw(r, re) * ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) / r
+        out[i] = 2.0 / m0 * s
+    return out
+
+
+@numba.njit(cache=True)
+def gradient_kernel(x, p, use, indptr, indices, re, m0, n_rows):
+    """<grad p>_i = (D / m0) sum_j |W'(r_ij)| (p_j - p^_i) r_ij / |r_ij|, p^_i the minimum of p
+    over i and its neighbours within re (as in ``gradient_min``), m0 = sum |W'(r)| r on the
+    lattice: exact for linear p there.  Its weights are those of ``divergence_kernel`` and of
+    the number density's derivative, so the correction moves particles down the number-density
+    gradient the PPE's density term measures: the pairing that keeps the mixed-source step
+    from amplifying short waves (``parmps.stability``)."""
+    out = np.zeros((n_rows, 2))
+    for i in range(n_rows):
+        pmin = p[i]
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if use[j] and p[j] < pmin and np.hypot(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1]) < re:
+                pmin = p[j]
+        gx = 0.0
+        gy = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if not use[j]:
+                continue
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            r = np.hypot(dx, dy)
+            if r < re and r > 0.0:
+                c = (p[j] - pmin) * _dw(r, re) / r
+                gx += c * dx
+                gy += c * dy
+        out[i, 0] = 2.0 / m0 * gx
+        out[i, 1] = 2.0 / m0 * gy
+    return out
+
+
 @numba.njit(cache=True)
 def gradient_sym(x, p, use, indptr, indices, re, n0, n_rows):
     """<grad p>_i = D / n0 sum_j (p_j + p_i) r_ij / |r_ij|^2 W(r_ij)  (eq. 4), j with use[j].

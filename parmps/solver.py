@@ -252,12 +252,15 @@ class Simulation:
         clock.switch("assemble")
 
         # 5. PPE: rows scaled by -n0 lam / (2D) so the matrix holds W sums (SPD, O(n0_lap)).
-        # div u* comes with the rows (same pairs) at the Laplacian's radius, the default.
+        # The rows come with the MPS div u* at the Laplacian's radius (same pairs); the
+        # default kernel divergence pairs with the kernel gradient (see parmps/stability.py).
         diag_extra = self.rho * mp.compressibility / dt ** 2 * lc.n0_lap * lc.lam / 4.0
         ip, cols, vals, div = op.ppe_rows(x, u, grow, solved, indptr, indices, lc.re_lap,
                                           lc.n0_lap, n_own, diag_extra, lc.n0_lap)
-        if mp.divergence_radius == "density":
+        if mp.divergence == "density":
             div = op.divergence(x, u, sp, si, lc.re_n, lc.n0, n_own)
+        elif mp.divergence == "kernel":
+            div = op.divergence_kernel(x, u, sp, si, lc.re_n, lc.m0, n_own)
         g = mp.gamma
         src = ((1 - g) * self.rho / dt * div
                - g * self.rho / dt ** 2 * (nd - lc.n0) / lc.n0)
@@ -284,8 +287,11 @@ class Simulation:
 
         # 6. correction
         use = np.ones(len(kind), np.bool_)
-        grad = (op.gradient_min if mp.gradient == "min" else op.gradient_sym)(
-            x, p, use, sp, si, lc.re_n, lc.n0, n_own)
+        if mp.gradient == "kernel":
+            grad = op.gradient_kernel(x, p, use, sp, si, lc.re_n, lc.m0, n_own)
+        else:
+            grad = (op.gradient_min if mp.gradient == "min" else op.gradient_sym)(
+                x, p, use, sp, si, lc.re_n, lc.n0, n_own)
         du = np.zeros((n_own, 2))
         du[fluid_own] = -dt / self.rho * grad[fluid_own]
         P["u"] = us + du

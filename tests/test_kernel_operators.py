@@ -61,11 +61,31 @@ def test_gradient_of_linear_field_is_exact_on_lattice():
     # Square-lattice symmetry gives sum_j W r^_j r^_j^T = (n0 / D) I, so the model is exact.
     for grad in (op.gradient_linear(x, f, ip, ind, c.re_n, c.n0, 1),
                  op.gradient_sym(x, f, use, ip, ind, c.re_n, c.n0, 1),
-                 op.gradient_min(x, f, use, ip, ind, c.re_n, c.n0, 1)):
+                 op.gradient_min(x, f, use, ip, ind, c.re_n, c.n0, 1),
+                 op.gradient_kernel(x, f, use, ip, ind, c.re_n, c.m0, 1)):
         np.testing.assert_allclose(grad[0], a, rtol=1e-10)
     # Divergence of u = (2x, 3y) is 5 on the lattice, by the same symmetry.
     u = x * np.array([2.0, 3.0])
     assert op.divergence(x, u, ip, ind, c.re_n, c.n0, 1)[0] == pytest.approx(5.0, rel=1e-10)
+    assert op.divergence_kernel(x, u, ip, ind, c.re_n, c.m0, 1)[0] == pytest.approx(5.0,
+                                                                                 rel=1e-10)
+
+
+def test_kernel_divergence_is_the_number_density_rate():
+    """Dn_i/Dt = sum_j W'(r_ij) r^_ij . u_ij = -(m0 / D) <div u>_kernel, on a jittered lattice
+    and a non-linear velocity: the property that pairs it with the PPE's density term."""
+    c = lattice_constants(L0)
+    rng = np.random.default_rng(3)
+    x = _lattice() + rng.uniform(-0.1, 0.1, (225, 2)) * L0
+    u = np.c_[np.sin(40 * x[:, 1]) + 3 * x[:, 0] ** 2, np.cos(30 * x[:, 0]) * x[:, 1]]
+    ip, ind = neighbor_lists(x, len(x), c.re_lap)
+    inner = np.hypot(x[:, 0], x[:, 1]) < 3 * L0
+    eps = 1e-7
+    n_a = op.number_density(x - eps * u, ip, ind, c.re_n, len(x))
+    n_b = op.number_density(x + eps * u, ip, ind, c.re_n, len(x))
+    rate = (n_b - n_a) / (2 * eps)
+    div = op.divergence_kernel(x, u, ip, ind, c.re_n, c.m0, len(x))
+    np.testing.assert_allclose(rate[inner], -c.m0 / 2 * div[inner], rtol=1e-5, atol=1e-6)
 
 
 def test_gradient_perturbed_lattice_within_model_accuracy():

@@ -1,0 +1,84 @@
+"""Von Neumann analysis of one MPS projection step on the square lattice.
+
+A Fourier mode of particle displacement xi and velocity u (times dt: w = dt u) on the initial
+lattice, without gravity, viscosity or boundaries, goes through the step of ``solver.py``:
+
+    xi* = xi + w                                       (prediction, u* = u)
+    L p~ = (1 - gamma) D.w - gamma N.xi*               (mixed source, p~ = dt^2 p / rho)
+    w' = w - G p~,   xi' = xi* - G p~                  (correction)
+
+with L, G, D the symbols of the Laplacian, gradient and divergence operators and N that of the
+number density, dn/n0 = N.xi.  The map does not contain dt, so an amplification |lambda| > 1
+is a growth per step: halving dt doubles the growth rate in physical time.  That is what the
+MPS-weight operators (W / r^2 gradient and divergence) do with gamma > 0: short waves near the
+lattice's Nyquist corner grow by about 3 % per step at gamma = 0.05.  A gradient and divergence
+with the kernel-derivative weights |W'| (``operators.gradient_kernel`` / ``divergence_kernel``)
+are the adjoint of N, so the density term always pushes particles down the number-density
+gradient it measures, and the step is neutral (|lambda| = 1) for every mode.  The nonlinear
+minimum in the (p_j - p_min) gradients vanishes in this linearisation about uniform pressure.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .kernel import lattice_offsets, weight, weight_derivative
+
+
+def symbols(k: np.ndarray, gradient: str = "kernel", divergence: str = "kernel",
+            re_n: float = 2.1, re_lap: float = 4.0) -> tuple[complex, np.ndarray, np.ndarray,
+                                                            np.ndarray]:
+    """(L, G, D, N) at wavenumber k (per l0, shape (2,)).  ``gradient`` / ``divergence`` are
+    "kernel" (|W'| weights, re_n) or "mps" (W / r^2 weights; the divergence also "laplacian"
+    for the MPS form at re_lap)."""
+    def lattice(re):
+        o = lattice_offsets(1.0, re)
+        r = np.linalg.norm(o, axis=1)
+        return o, r, np.exp(1j * (o @ k)) - 1.0
+
+    o, r, e = lattice(re_lap)
+    w = weight(r, re_lap)
+    lam = (w * r**2).sum() / w.sum()
+    lap = 4.0 / (lam * w.sum()) * (w * e).sum()
+    o, r, e = lattice(re_n)
+    w, dw = weight(r, re_n), -weight_derivative(r, re_n)
+    n0, m0 = w.sum(), (dw * r).sum()
+    mps_n = 2.0 / n0 * ((w / r**2 * e)[:, None] * o).sum(axis=0)
+    ker = 2.0 / m0 * ((dw / r * e)[:, None] * o).sum(axis=0)
+    dens = -((dw / r * e)[:, None] * o).sum(axis=0) / n0
+    grad = ker if gradient == "kernel" else mps_n
+    if divergence == "kernel":
+        div = ker
+    elif divergence == "laplacian":
+        o, r, e = lattice(re_lap)
+        w = weight(r, re_lap)
+        div = 2.0 / w.sum() * ((w / r**2 * e)[:, None] * o).sum(axis=0)
+    else:
+        div = mps_n
+    return lap, grad, div, dens
+
+
+def step_matrix(k: np.ndarray, gamma: float, **ops) -> np.ndarray:
+    """The 4 x 4 map (w, xi) -> (w', xi') of one step for the mode k."""
+    lap, grad, div, dens = symbols(k, **ops)
+    a = ((1.0 - gamma) * div - gamma * dens) / lap       # p~ = a.w + b.xi
+    b = -gamma * dens / lap
+    m = np.zeros((4, 4), complex)
+    m[0:2, 0:2] = np.eye(2) - np.outer(grad, a)
+    m[0:2, 2:4] = -np.outer(grad, b)
+    m[2:4, 0:2] = np.eye(2) - np.outer(grad, a)
+    m[2:4, 2:4] = np.eye(2) - np.outer(grad, b)
+    return m
+
+
+def max_amplification(gamma: float, n_k: int = 40, **ops) -> tuple[float, np.ndarray]:
+    """Largest |eigenvalue| of the step over k in (0, pi]^2 (one octant: the lattice's
+    symmetry gives the rest), and the k (per l0) where it occurs."""
+    best, where = 0.0, np.zeros(2)
+    ks = np.linspace(np.pi / n_k, np.pi, n_k)
+    for i, kx in enumerate(ks):
+        for ky in ks[: i + 1]:
+            k = np.array([kx, ky])
+            amp = float(np.abs(np.linalg.eigvals(step_matrix(k, gamma, **ops))).max())
+            if amp > best:
+                best, where = amp, k
+    return best, where

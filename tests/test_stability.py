@@ -1,0 +1,57 @@
+"""Linear stability of the projection step (von Neumann, square lattice) and still water."""
+import numpy as np
+import pytest
+
+from parmps.config import load_case, replace_case
+from parmps.geometry import FLUID
+from parmps.solver import Simulation
+from parmps.stability import max_amplification, step_matrix
+from tests_helpers import CASES
+
+
+def test_long_waves_are_projected_out():
+    """A long compression wave under the kernel pair: with kappa = m0 / (D n0) (the number
+    density's response to a unit divergence), the step leaves gamma (kappa - 1) of the velocity
+    divergence and 1 - gamma kappa of the density error; shear (eigenvalue 1, twice) is not
+    touched."""
+    from parmps.kernel import lattice_constants
+    c = lattice_constants(1.0)
+    gamma, kappa = 0.05, c.m0 / (2 * c.n0)
+    ev = np.sort(np.abs(np.linalg.eigvals(step_matrix(np.array([0.01, 0.0]), gamma))))
+    expected = np.sort([gamma * (kappa - 1), 1 - gamma * kappa, 1.0, 1.0])
+    np.testing.assert_allclose(ev, expected, atol=2e-3)
+
+
+@pytest.mark.parametrize("gamma", [0.01, 0.05, 0.2])
+def test_kernel_pair_never_amplifies(gamma):
+    amp, _ = max_amplification(gamma)
+    assert amp <= 1.0 + 1e-6
+
+
+def test_mps_weight_pair_amplifies_short_waves():
+    """The W / r^2 gradient with the 4 l0 divergence: neutral without the density term, a
+    growth per step near the lattice's Nyquist corner with it (the dt non-convergence)."""
+    ops = dict(gradient="mps", divergence="laplacian")
+    assert max_amplification(0.0, **ops)[0] <= 1.0 + 1e-9
+    amp, k = max_amplification(0.05, **ops)
+    assert amp > 1.02 and min(k) > 0.75 * np.pi
+
+
+@pytest.mark.parametrize("ops, still", [({}, True),
+                                        ({"gradient": "min", "divergence": "laplacian"}, False)])
+def test_still_water_stays_still_at_small_dt(comm_self, ops, still):
+    """0.4 m x 0.3 m of water at 10 mm, dt 0.1 ms, 600 steps: with the default operators the
+    velocity noise stays below 5 mm/s; the W / r^2 pair lets it grow past 2 cm/s."""
+    case = replace_case(load_case(f"{CASES}/still_water.toml"), time={"dt": 1.0e-4},
+                        mps=ops)
+    sim = Simulation(case, comm_self)
+    sim.initialise()
+    for _ in range(600):
+        sim.step()
+    u = sim.parts["u"][sim.parts["kind"] == FLUID]
+    rms = float(np.sqrt((u ** 2).sum(axis=1).mean()))
+    sim.destroy()
+    if still:
+        assert rms < 5e-3
+    else:
+        assert rms > 2e-2
