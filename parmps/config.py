@@ -92,17 +92,19 @@ class MPS:
     re_density: float = _f(2.1, lo=1.5, hi=4.5, unit="l0",
                            doc="radius of number density, gradient, divergence, surface test")
     re_laplacian: float = _f(4.0, lo=1.5, hi=5.0, unit="l0", doc="radius of the Laplacian")
-    gradient: str = _f("kernel", choices=("kernel", "min", "sum"),
-                       doc="pressure gradient: (p_j - p_min) with kernel-derivative weights "
-                           "|W'| (stable with the density term), (p_j - p_min) with W / r^2 "
-                           "weights (Koshizuka & Oka) or the paper's (p_i + p_j) form (eq. 4)")
+    gradient: str = _f("min", choices=("min", "sum", "kernel"),
+                       doc="pressure gradient: (p_j - p_min) with W / r^2 weights (Koshizuka & "
+                           "Oka), the paper's (p_i + p_j) form (eq. 4), or (p_j - p_min) with "
+                           "kernel-derivative weights |W'| (with divergence = \"kernel\": "
+                           "stable at any dt, noisier force)")
     gamma: float = _f(0.05, lo=0.0, hi=1.0,
                       doc="weight of the density term in the mixed PPE source (Lee et al. "
                           "2011: 0.01-0.05)")
-    divergence: str = _f("kernel", choices=("kernel", "laplacian", "density"),
-                         doc="div u* in the PPE source: kernel-derivative weights at "
-                             "re_density (the rate of change of n, paired with the kernel "
-                             "gradient), or the MPS form at re_laplacian or re_density")
+    divergence: str = _f("laplacian", choices=("laplacian", "density", "kernel"),
+                         doc="div u* in the PPE source: the MPS form at re_laplacian (same "
+                             "support as the PPE operator; halves the force noise) or "
+                             "re_density, or kernel-derivative weights at re_density (the rate "
+                             "of change of n, paired with the kernel gradient)")
     compressibility: float = _f(1.0e-9, lo=0.0, hi=1.0e-5, unit="1/Pa",
                                 doc="quasi-compressibility alpha (diagonal rho alpha / dt^2)")
     surface_n_low: float = _f(0.8, lo=0.0, hi=1.0,
@@ -355,10 +357,10 @@ def check_geometry(c: Case) -> None:
                         f"{math.ceil(c.mps.re_laplacian) - d.wall_layers})")
 
 
-# With the MPS-weight gradient or divergence the mixed-source step amplifies short waves per
-# step (parmps/stability.py), so below this dt per metre of spacing the wedge force was seen
-# to grow with 1/dt (5 mm, 45 deg: dt 0.2 ms 4.62, 0.1 ms 7.00).  The default kernel pair
-# reads 4.78 and 4.63 there.
+# With the MPS-weight gradient or divergence (the default) the mixed-source step amplifies
+# short waves per step (parmps/stability.py), so below this dt per metre of spacing the wedge
+# force was seen to grow with 1/dt (5 mm, 45 deg: dt 0.2 ms 4.62, 0.1 ms 7.00).  The kernel
+# pair reads 4.78 and 4.63 there.
 DT_PER_SPACING_CHECKED = 0.03   # s/m
 
 
@@ -371,8 +373,8 @@ def case_warnings(c: Case) -> list[str]:
         out.append(f"[time] dt = {c.time.dt:g} s is below {DT_PER_SPACING_CHECKED:g} s/m x "
                    f"spacing = {lo:.3g} s with [mps] gradient = \"{mp.gradient}\" and "
                    f"divergence = \"{mp.divergence}\": this pair amplifies short waves every "
-                   "step (parmps/stability.py), so the force grows as dt shrinks; the default "
-                   "\"kernel\" operators do not")
+                   "step (parmps/stability.py), so the force grows as dt shrinks; gradient = "
+                   "divergence = \"kernel\" does not (its force is noisier)")
     return out
 
 

@@ -252,8 +252,8 @@ class Simulation:
         clock.switch("assemble")
 
         # 5. PPE: rows scaled by -n0 lam / (2D) so the matrix holds W sums (SPD, O(n0_lap)).
-        # The rows come with the MPS div u* at the Laplacian's radius (same pairs); the
-        # default kernel divergence pairs with the kernel gradient (see parmps/stability.py).
+        # The rows come with the MPS div u* at the Laplacian's radius (same pairs), the default;
+        # the kernel divergence pairs with the kernel gradient (see parmps/stability.py).
         diag_extra = self.rho * mp.compressibility / dt ** 2 * lc.n0_lap * lc.lam / 4.0
         ip, cols, vals, div = op.ppe_rows(x, u, grow, solved, indptr, indices, lc.re_lap,
                                           lc.n0_lap, n_own, diag_extra, lc.n0_lap)

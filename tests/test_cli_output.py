@@ -47,13 +47,12 @@ def test_quiet_prints_only_the_summary(tmp_path):
 
 @pytest.mark.parametrize("mpi", [0, 2])
 def test_small_dt_warns_once_and_runs(tmp_path, mpi):
-    """MPS-weight operators with dt below the checked dt / spacing ratio: one warning line
-    naming [time] dt, exit 0; the default operators at that dt: none."""
+    """Default (MPS-weight) operators with dt below the checked dt / spacing ratio: one warning
+    line naming [time] dt, exit 0; the kernel pair at that dt: none."""
     from parmps.config import DT_PER_SPACING_CHECKED
     dt = 0.5 * DT_PER_SPACING_CHECKED * 0.01
     base = small_wedge_toml(45.0, t_end=4 * dt).replace(f"dt = {0.04 * 0.01}", f"dt = {dt}")
-    text = base + '[mps]\ngradient = "min"\ndivergence = "laplacian"\n'
-    (tmp_path / "c.toml").write_text(text)
+    (tmp_path / "c.toml").write_text(base)
     cmd = [sys.executable, "-m", "parmps", "c.toml", "-o", "o.h5", "-q"]
     if mpi:
         cmd = ["mpirun", "--oversubscribe", "-n", str(mpi)] + cmd
@@ -61,7 +60,7 @@ def test_small_dt_warns_once_and_runs(tmp_path, mpi):
     assert res.returncode == 0, res.stderr
     warn = [ln for ln in res.stderr.splitlines() if ln.startswith("parmps: warning:")]
     assert len(warn) == 1 and "[time] dt" in warn[0] and "s/m" in warn[0]
-    (tmp_path / "d.toml").write_text(base)
+    (tmp_path / "d.toml").write_text(base + '[mps]\ngradient = "kernel"\ndivergence = "kernel"\n')
     res = subprocess.run([sys.executable, "-m", "parmps", "d.toml", "-o", "d.h5", "-q"],
                          cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0 and "warning" not in res.stderr, res.stderr

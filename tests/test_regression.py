@@ -2,12 +2,9 @@
 
 F/(rho V^3 t) fitted over 0.2-0.8 t_sep must lie within [0.9, 1.45] x 4.17 (the paper's MPS
 value for this set-up).  The band is wide upwards because 10 mm is twice the paper's spacing:
-this run gives 5.46, the paper's 5 mm set-up 4.78 (to 0.11 s), so a coarse run sits about
-15-30 % high; a regression of the PPE, the wall treatment or the force formula moves it well
-outside (with the MPS-weight operators gamma 0.01 gave 6.3, the (p_i + p_j) gradient 7.0, no
-wall source 4.7).  The noise bound: the RMS residual of the fit stays below 0.55 of the
-coefficient (0.46 here; the kernel-derivative operators' force is about three times noisier
-than the MPS-weight pair's 0.16, the price of a step that does not amplify short waves).
+the resolution study gave 5.35 at 10 mm and 4.62 at 5 mm (gamma 0.05), so a coarse run sits
+about 30 % high; a regression of the PPE, the wall treatment or the force formula moves it well
+outside (gamma 0.01 gave 6.3, the (p_i + p_j) gradient 7.0, no wall source 4.7 with 2x noise).
 """
 import math
 
@@ -33,4 +30,4 @@ def test_paper_45deg_at_10mm_force_coefficient(tmp_path, comm_self):
     c, rms = fit_force_coefficient(t, fy, case.contact_time(), win, 1000.0, 1.0)
     paper = PAPER_TABLE1[45]["mps"]
     assert 0.9 * paper < c < 1.45 * paper, c
-    assert rms < 0.55 * c          # noise: RMS residual well below the signal
+    assert rms < 0.35 * c          # noise: RMS residual well below the signal

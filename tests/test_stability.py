@@ -37,11 +37,11 @@ def test_mps_weight_pair_amplifies_short_waves():
     assert amp > 1.02 and min(k) > 0.75 * np.pi
 
 
-@pytest.mark.parametrize("ops, still", [({}, True),
-                                        ({"gradient": "min", "divergence": "laplacian"}, False)])
+@pytest.mark.parametrize("ops, still", [({"gradient": "kernel", "divergence": "kernel"}, True),
+                                        ({}, False)])
 def test_still_water_stays_still_at_small_dt(comm_self, ops, still):
-    """0.4 m x 0.3 m of water at 10 mm, dt 0.1 ms, 600 steps: with the default operators the
-    velocity noise stays below 5 mm/s; the W / r^2 pair lets it grow past 2 cm/s."""
+    """0.4 m x 0.3 m of water at 10 mm, dt 0.1 ms, 600 steps: with the kernel pair the velocity
+    noise stays below 5 mm/s; the default W / r^2 pair lets it grow past 2 cm/s."""
     case = replace_case(load_case(f"{CASES}/still_water.toml"), time={"dt": 1.0e-4},
                         mps=ops)
     sim = Simulation(case, comm_self)
