@@ -49,7 +49,7 @@ class LatticeConstants:
     n0_lap: float      # number density with re_lap (normalises the Laplacian, eq. 5)
     lam: float         # lambda of eq. 6 with re_lap (m^2)
     f0: float          # |F| of eq. 8 (dimensionless) for a surface particle
-    m0: float = 0.0    # -sum W'(r) r with re_n: normalises the kernel-derivative operators
+    m0: float          # -sum W'(r) r with re_n: normalises the kernel-derivative operators
     dim: int = 2
 
 

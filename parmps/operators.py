@@ -127,29 +127,7 @@ def gradient_kernel(x, p, use, indptr, indices, re, m0, n_rows):
     the number density's derivative, so the correction moves particles down the number-density
     gradient the PPE's density term measures: the pairing that keeps the mixed-source step
     from amplifying short waves (``parmps.stability``)."""
-    out = np.zeros((n_rows, 2))
-    for i in range(n_rows):
-        pmin = p[i]
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            if use[j] and p[j] < pmin and np.hypot(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1]) < re:
-                pmin = p[j]
-        gx = 0.0
-        gy = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            if not use[j]:
-                continue
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
-            r = np.hypot(dx, dy)
-            if r < re and r > 0.0:
-                c = (p[j] - pmin) * _dw(r, re) / r
-                gx += c * dx
-                gy += c * dy
-        out[i, 0] = 2.0 / m0 * gx
-        out[i, 1] = 2.0 / m0 * gy
-    return out
+    return _gradient_from_min(x, p, use, indptr, indices, re, m0, n_rows, True)
 
 
 @numba.njit(cache=True)
@@ -415,6 +393,13 @@ def dummy_pressure(x, p, kind, wall_of, indptr, indices, re, rho_g, n_rows):
 def gradient_min(x, p, use, indptr, indices, re, n0, n_rows):
     """<grad p>_i = D / n0 sum_j (p_j - p^_i) r_ij / |r_ij|^2 W(r_ij), p^_i = min of p over i's
     neighbours within re (and p_i) (Koshizuka & Oka 1996): repulsive, consistent for linear p."""
+    return _gradient_from_min(x, p, use, indptr, indices, re, n0, n_rows, False)
+
+
+@numba.njit(cache=True)
+def _gradient_from_min(x, p, use, indptr, indices, re, norm, n_rows, kernel):
+    """D / norm sum_j (p_j - p^_i) r_ij c(r_ij) over j with use[j], p^_i the neighbourhood
+    minimum; c = W / r^2 (``gradient_min``) or |W'| / r with ``kernel`` (``gradient_kernel``)."""
     out = np.zeros((n_rows, 2))
     for i in range(n_rows):
         pmin = p[i]
@@ -431,11 +416,18 @@ def gradient_min(x, p, use, indptr, indices, re, n0, n_rows):
             dx = x[j, 0] - x[i, 0]
             dy = x[j, 1] - x[i, 1]
             r2 = dx * dx + dy * dy
-            w = _w(np.sqrt(r2), re)
-            if w > 0.0:
-                c = (p[j] - pmin) / r2 * w
-                gx += c * dx
-                gy += c * dy
-        out[i, 0] = 2.0 / n0 * gx
-        out[i, 1] = 2.0 / n0 * gy
+            if kernel:
+                r = np.sqrt(r2)
+                if r < re and r > 0.0:
+                    c = (p[j] - pmin) * _dw(r, re) / r
+                    gx += c * dx
+                    gy += c * dy
+            else:
+                w = _w(np.sqrt(r2), re)
+                if w > 0.0:
+                    c = (p[j] - pmin) / r2 * w
+                    gx += c * dx
+                    gy += c * dy
+        out[i, 0] = 2.0 / norm * gx
+        out[i, 1] = 2.0 / norm * gy
     return out
