@@ -106,7 +106,10 @@ class MPS:
                              "re_density, or kernel-derivative weights at re_density (the rate "
                              "of change of n, paired with the kernel gradient)")
     compressibility: float = _f(1.0e-9, lo=0.0, hi=1.0e-5, unit="1/Pa",
-                                doc="quasi-compressibility alpha (diagonal rho alpha / dt^2)")
+                                doc="quasi-compressibility alpha: rho alpha / dt^2 on the PPE "
+                                    "diagonal (no p^n term), which screens the pressure over "
+                                    "dt / sqrt(rho alpha), 0.2 m at dt 0.2 ms, and halves the "
+                                    "force noise; 0 is the paper's eq. 7")
     surface_n_low: float = _f(0.8, lo=0.0, hi=1.0,
                               doc="n* below this fraction of n0: free surface")
     surface_n_high: float = _f(0.97, lo=0.0, hi=1.0,

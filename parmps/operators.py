@@ -238,6 +238,18 @@ def surface_flags(n, fabs, is_ppe, n0, f0, n_low, n_high, asym):
     return out
 
 
+def screening_diagonal(rho: float, alpha: float, dt: float, n0_lap: float, lam: float,
+                       dim: int = 2) -> float:
+    """``diag_extra`` of ``ppe_rows`` for the quasi-compressibility term rho alpha / dt^2 p_i.
+
+    The rows hold the Laplacian times -n0 lam / (2D), so the term enters as
+    rho alpha / dt^2 * n0 lam / (2D).  With no alpha p^n on the right-hand side this is not a
+    sound speed: the PPE becomes lap p - k^2 p = source with k^2 = rho alpha / dt^2, which
+    screens the pressure over 1 / k = dt / sqrt(rho alpha) (0.2 m at 1e-9 1/Pa, dt 0.2 ms).
+    """
+    return rho * alpha / dt ** 2 * n0_lap * lam / (2.0 * dim)
+
+
 @numba.njit(cache=True)
 def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, diag_surface):
     """CSR of the negated PPE operator for the owned PPE particles, global column numbers, and

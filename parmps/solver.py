@@ -254,7 +254,7 @@ class Simulation:
         # 5. PPE: rows scaled by -n0 lam / (2D) so the matrix holds W sums (SPD, O(n0_lap)).
         # The rows come with the MPS div u* at the Laplacian's radius (same pairs), the default;
         # the kernel divergence pairs with the kernel gradient (see parmps/stability.py).
-        diag_extra = self.rho * mp.compressibility / dt ** 2 * lc.n0_lap * lc.lam / 4.0
+        diag_extra = op.screening_diagonal(self.rho, mp.compressibility, dt, lc.n0_lap, lc.lam)
         ip, cols, vals, div = op.ppe_rows(x, u, grow, solved, indptr, indices, lc.re_lap,
                                           lc.n0_lap, n_own, diag_extra, lc.n0_lap)
         if mp.divergence == "density":

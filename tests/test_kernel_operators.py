@@ -173,3 +173,39 @@ def test_rows_of_keeps_exactly_the_selected_rows():
     for i in range(len(x)):
         got = ki[kp[i]:kp[i + 1]]
         assert np.array_equal(got, ind[ip[i]:ip[i + 1]] if keep[i] else ind[:0])
+
+
+@pytest.mark.parametrize("kl", [2.0, 4.0])
+def test_compressibility_diagonal_screens_over_dt_over_sqrt_rho_alpha(kl):
+    """A long strip of lattice between two rows of known p = 0 (y = 0 and y = L), uniform
+    source s: lap p - k^2 p = s gives, mid-strip, p(k) / p(0) = 8 (1 - sech(k L / 2)) / (k L)^2
+    with k = sqrt(rho alpha) / dt."""
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import spsolve
+
+    c = lattice_constants(L0)
+    m, nx = 20, 121                                  # L = 20 l0; strip 6 L long
+    ii, jj = np.meshgrid(np.arange(nx), np.arange(-5, m + 6), indexing="ij")
+    x = np.stack([ii.ravel(), jj.ravel()], axis=1) * L0
+    n = len(x)
+    solved = (jj.ravel() > 0) & (jj.ravel() < m) & (ii.ravel() > 5) & (ii.ravel() < nx - 6)
+    grow = np.arange(n, dtype=np.int64)
+    ip, ind = neighbor_lists(x, n, c.re_lap + 0.5 * L0)
+    rho, dt, length = 1000.0, 1.0e-3, m * L0
+    alpha = (kl / length * dt) ** 2 / rho
+    centre = np.argmin(np.linalg.norm(x - [nx // 2 * L0, m / 2 * L0], axis=1))
+    p_mid = []
+    for a in (0.0, alpha):
+        diag = op.screening_diagonal(rho, a, dt, c.n0_lap, c.lam)
+        rows, cols, vals, _ = op.ppe_rows(x, np.zeros_like(x), grow, solved, ip, ind, c.re_lap,
+                                          c.n0_lap, n, diag, 1.0)
+        a_mat = sp.csr_matrix((vals, cols, rows), shape=(n, n))
+        rhs = np.where(solved, -c.n0_lap * c.lam / 4.0 * 1.0, 0.0)
+        p_mid.append(spsolve(a_mat.tocsc(), rhs)[centre])
+    # s = 1: p(0) = -L^2 / 8.  The discrete Dirichlet line lies a fraction of l0 beyond the
+    # last p = 0 row (the Laplacian's support reaches across it): take L from that solve.
+    l_eff = np.sqrt(-8.0 * p_mid[0])
+    assert abs(l_eff - length) < L0
+    kl = kl * l_eff / length
+    expected = 8.0 * (1.0 - 1.0 / np.cosh(kl / 2.0)) / kl ** 2
+    assert p_mid[1] / p_mid[0] == pytest.approx(expected, rel=0.02)
