@@ -77,19 +77,7 @@ def laplacian(x, f, indptr, indices, re, n0, lam, n_rows):
 @numba.njit(cache=True)
 def divergence(x, u, indptr, indices, re, n0, n_rows):
     """<div u>_i = D / n0 sum_j (u_j - u_i) . r_ij / |r_ij|^2 W(r_ij), r_ij = r_j - r_i."""
-    out = np.zeros(n_rows)
-    for i in range(n_rows):
-        s = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
-            r2 = dx * dx + dy * dy
-            w = _w(np.sqrt(r2), re)
-            if w > 0.0:
-                s += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) / r2 * w
-        out[i] = 2.0 / n0 * s
-    return out
+    return _divergence_weighted(x, u, indptr, indices, re, n0, n_rows, False)
 
 
 @numba.njit(cache=True, inline="always")
@@ -105,6 +93,13 @@ def divergence_kernel(x, u, indptr, indices, re, m0, n_rows):
     the lattice: exact for linear u there, and -(m0 / D n0) times it is Dn_i/Dt, the rate of
     change of the number density (Khayyer & Gotoh 2009's source), so a field with zero
     divergence leaves n* = n to first order."""
+    return _divergence_weighted(x, u, indptr, indices, re, m0, n_rows, True)
+
+
+@numba.njit(cache=True)
+def _divergence_weighted(x, u, indptr, indices, re, norm, n_rows, kernel):
+    """D / norm sum_j (u_j - u_i) . r_ij c(r_ij); c = W / r^2 (``divergence``) or |W'| / r with
+    ``kernel`` (``divergence_kernel``)."""
     out = np.zeros(n_rows)
     for i in range(n_rows):
         s = 0.0
@@ -112,10 +107,17 @@ def divergence_kernel(x, u, indptr, indices, re, m0, n_rows):
             j = indices[k]
             dx = x[j, 0] - x[i, 0]
             dy = x[j, 1] - x[i, 1]
-            r = np.hypot(dx, dy)
-            if r < re and r > 0.0:
-                s += _dw(r, re) * ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) / r
-        out[i] = 2.0 / m0 * s
+            du = (u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy
+            if kernel:
+                r = np.hypot(dx, dy)
+                if r < re and r > 0.0:
+                    s += _dw(r, re) * du / r
+            else:
+                r2 = dx * dx + dy * dy
+                w = _w(np.sqrt(r2), re)
+                if w > 0.0:
+                    s += du / r2 * w
+        out[i] = 2.0 / norm * s
     return out
 
 

@@ -35,10 +35,10 @@ def symbols(k: np.ndarray, gradient: str = "kernel", divergence: str = "kernel",
         r = np.linalg.norm(o, axis=1)
         return o, r, np.exp(1j * (o @ k)) - 1.0
 
-    o, r, e = lattice(re_lap)
-    w = weight(r, re_lap)
-    lam = (w * r**2).sum() / w.sum()
-    lap = 4.0 / (lam * w.sum()) * (w * e).sum()
+    o_l, r_l, e_l = lattice(re_lap)
+    w_l = weight(r_l, re_lap)
+    lam = (w_l * r_l**2).sum() / w_l.sum()
+    lap = 4.0 / (lam * w_l.sum()) * (w_l * e_l).sum()
     o, r, e = lattice(re_n)
     w, dw = weight(r, re_n), -weight_derivative(r, re_n)
     n0, m0 = w.sum(), (dw * r).sum()
@@ -49,9 +49,7 @@ def symbols(k: np.ndarray, gradient: str = "kernel", divergence: str = "kernel",
     if divergence == "kernel":
         div = ker
     elif divergence == "laplacian":
-        o, r, e = lattice(re_lap)
-        w = weight(r, re_lap)
-        div = 2.0 / w.sum() * ((w / r**2 * e)[:, None] * o).sum(axis=0)
+        div = 2.0 / w_l.sum() * ((w_l / r_l**2 * e_l)[:, None] * o_l).sum(axis=0)
     else:
         div = mps_n
     return lap, grad, div, dens
