@@ -124,6 +124,16 @@ class MPS:
                                       "particles (1: as for fluid; 0: divergence source only "
                                       "there, so a wall particle's number-density error does "
                                       "not set its pressure)")
+    wall_pressure: str = _f("solved", choices=("solved", "extrapolated"),
+                            doc="tank and body wall particles: rows of the PPE with their own "
+                                "source (Koshizuka & Oka), or outside it, their pressure "
+                                "extrapolated from the fluid after the solve with the "
+                                "hydrostatic term (Adami et al. 2012: a Neumann wall; the wall "
+                                "velocity still enters the fluid's divergence)")
+    wall_slip: str = _f("none", choices=("none", "free"),
+                        doc="wall velocity in the PPE source's divergence: the wall's own, or "
+                            "its normal part with the fluid's tangential one (a free-slip "
+                            "wall: sliding past wall particles is not compression)")
     shifting: float = _f(0.0, lo=0.0, hi=5.0,
                          doc="particle shifting coefficient A after the correction (Lind et al. "
                              "2012; 0: off): fluid moved by -D grad C (C a Wendland-kernel "

@@ -335,6 +335,85 @@ def rows_of(indptr, indices, keep):
 
 
 @numba.njit(cache=True)
+def wall_pressure(x, p, kind, fluid, walls, indptr, indices, re, gx, gy, n_rows):
+    """Pressure of wall particles (kind in ``walls``) kept out of the PPE, from the fluid
+    around them (Adami, Hu & Adams 2012, eq. 27, body acceleration 0):
+
+        p_w = max(0, sum_f W_wf (p_f + rho g . (r_w - r_f)) / sum_f W_wf),
+
+    (gx, gy) = rho g; f over neighbours of kind ``fluid``; 0 where no fluid is within re (a dry
+    wall).  This is a Neumann wall, dp/dn = rho g . n, to first order.
+    Returns p for rows i < n_rows (other rows keep p)."""
+    out = p[:n_rows].copy()
+    for i in range(n_rows):
+        if not walls[kind[i]]:
+            continue
+        sw = 0.0
+        sp = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if kind[j] != fluid:
+                continue
+            dx, dy = _offset(x, i, j)
+            w = _w(np.hypot(dx, dy), re)
+            if w > 0.0:
+                sw += w
+                sp += w * (p[j] - gx * dx - gy * dy)
+        out[i] = max(0.0, sp / sw) if sw > 0.0 else 0.0
+    return out
+
+
+@numba.njit(cache=True)
+def slip_velocity(x, u, kind, fluid, indptr, indices, re, n_rows):
+    """Boundary velocity as the PPE source's divergence sees it: a free-slip wall.
+
+    For a wall, body or dummy particle i (kind != fluid), with n_i the unit normal away from
+    the solid, sum_j W (r_i - r_j) over the solid neighbours, and u~ the W-average of the fluid
+    velocity within re:
+
+        u_i <- u_i + (I - n_i n_i) (u~ - u_i),
+
+    the wall keeps its own normal velocity and takes the fluid's tangential one.  The wall
+    particles' own tangential velocity relative to the fluid is slip, not compression: with it
+    the discrete divergence next to a wall the fluid slides along oscillates with the wall
+    particles' spacing, and the source turns that into pressure of order rho u_slip l0 / dt.
+    Fluid rows, and boundary rows without fluid or without a normal, keep u."""
+    out = u[:n_rows].copy()
+    for i in range(n_rows):
+        if kind[i] == fluid:
+            continue
+        nx = 0.0
+        ny = 0.0
+        sw = 0.0
+        ux = 0.0
+        uy = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            dx, dy = _offset(x, i, j)
+            w = _w(np.hypot(dx, dy), re)
+            if w <= 0.0:
+                continue
+            if kind[j] == fluid:
+                sw += w
+                ux += w * u[j, 0]
+                uy += w * u[j, 1]
+            else:
+                nx -= w * dx
+                ny -= w * dy
+        nn = np.hypot(nx, ny)
+        if sw <= 0.0 or nn <= 0.0:
+            continue
+        nx /= nn
+        ny /= nn
+        tx = ux / sw - u[i, 0]
+        ty = uy / sw - u[i, 1]
+        tn = tx * nx + ty * ny
+        out[i, 0] = u[i, 0] + tx - tn * nx
+        out[i, 1] = u[i, 1] + ty - tn * ny
+    return out
+
+
+@numba.njit(cache=True)
 def dummy_pressure(x, p, kind, wall_of, indptr, indices, re, rho_g, n_rows):
     """Pressure of dummy particles, extrapolated from the wall particles of their own boundary:
 

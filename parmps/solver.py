@@ -9,7 +9,10 @@ phases of ``Simulation.step``:
     x* = x + dt u*; collision guard;
  4. surface: n* (re = 2.1 l0), free surface (number density + asymmetry, Zhang & Wan);
  5. assemble + solve: mixed-source PPE (Lee et al. 2011, seed eq. 7) in PETSc, negative
-    pressure clipped to 0;
+    pressure clipped to 0; walls and the body are PPE rows, or ([mps] wall_pressure =
+    "extrapolated") outside the PPE with their pressure extrapolated from the fluid after the
+    solve (a Neumann wall); [mps] wall_slip = "free" gives the source's divergence the walls'
+    normal velocity with the fluid's tangential one;
  6. correct: u' = -dt/rho <grad p>, u = u* + u', x = x* + dt u', with the gradient and the
     source's divergence chosen by name ([mps] gradient / divergence, ``parmps.schemes``; by
     default the (p_j - p_min) W / r^2 gradient and the MPS divergence at re_lap);
@@ -134,6 +137,8 @@ class Simulation:
         # gamma per kind code: [mps] wall_density_term scales it on tank and body wall rows
         self.gamma_of_kind = self.gamma * np.array([1.0, m.wall_density_term, 1.0,
                                                     m.wall_density_term, 1.0])
+        self.walls_solved = m.wall_pressure == "solved"
+        self.free_slip = m.wall_slip == "free"
         self.shifting = m.shifting > 0
         self.diffusion = DIFFUSION[m.shifting_form]
         self.c0 = concentration_norm(self.l0, self.lc.re_n)
@@ -180,7 +185,7 @@ class Simulation:
             dec.set_equal((0.0, 0.0), (self.case.domain.width, self.case.domain.height))
         else:
             dec.balance(x if dec.rank == 0 else x[:0],
-                        _ppe_weight(parts["kind"]) if dec.rank == 0 else np.zeros(0))
+                        self._ppe_weight(parts["kind"]) if dec.rank == 0 else np.zeros(0))
         own = dec.owner(x) == dec.rank
         self.parts = {k: v[own] for k, v in parts.items()}
 
@@ -208,10 +213,14 @@ class Simulation:
         self.body_ref, self.body_vel = np.array(body_ref, float), np.array(body_vel, float)
         self._adopt(parts)
 
+    def _ppe_weight(self, kind: np.ndarray) -> np.ndarray:
+        """1 for particles whose pressure is solved in the PPE, else 0 (the balance weight)."""
+        return _ppe_weight(kind) if self.walls_solved else (kind == FLUID).astype(np.float64)
+
     def global_counts(self) -> dict[str, int]:
         k = self.parts["kind"]
         return {"particles": self.decomp.sum(len(k)),
-                "ppe": self.decomp.sum(int(_ppe_weight(k).sum())),
+                "ppe": self.decomp.sum(int(self._ppe_weight(k).sum())),
                 "fluid": self.decomp.sum(int((k == FLUID).sum()))}
 
     # ---- one step ----
@@ -253,7 +262,7 @@ class Simulation:
         rebalanced = 0.0
         if (self.step_no % par.rebalance_check_every == 0 and dec.size > 1
                 and par.strips == "balanced"):
-            w = _ppe_weight(self.parts["kind"])
+            w = self._ppe_weight(self.parts["kind"])
             imb = dec.imbalance(w)
             if imb > par.rebalance_threshold:
                 dec.balance(self.parts["x"], w)
@@ -270,7 +279,7 @@ class Simulation:
         """Number the owned PPE rows globally and fetch the halo with them."""
         P, dec = self.parts, self.decomp
         n_own = len(P["gid"])
-        is_ppe = _ppe_weight(P["kind"]).astype(bool)
+        is_ppe = self._ppe_weight(P["kind"]).astype(bool)
         n_rows = int(is_ppe.sum())
         offset = dec.exscan(n_rows)
         grow_own = np.full(n_own, -1, np.int64)
@@ -336,10 +345,14 @@ class Simulation:
         """
         lc, mp, dt, n_own = self.lc, self.case.mps, self.dt, loc.n_own
         diag_extra = op.screening_diagonal(self.rho, mp.compressibility, dt, lc.n0_lap, lc.lam)
-        ip, cols, vals, div = op.ppe_rows(loc.x, loc.u, loc.grow, solved, loc.indptr,
+        u_div = loc.u
+        if self.free_slip:
+            u_div = self._with_halo(u=op.slip_velocity(loc.x, loc.u, loc.kind, FLUID, loc.indptr,
+                                                       loc.indices, lc.re_lap, n_own))["u"]
+        ip, cols, vals, div = op.ppe_rows(loc.x, u_div, loc.grow, solved, loc.indptr,
                                           loc.indices, lc.re_lap, lc.n0_lap, n_own, diag_extra,
                                           lc.n0_lap)
-        div = self.divergence(loc.x, loc.u, loc.sp, loc.si, lc, n_own, div)
+        div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         src = self.source(div, nd, lc.n0, self.gamma_of_kind[loc.kind[:n_own]], self.rho, dt)
         scale = -lc.n0_lap * lc.lam / 4.0
         rhs_all = np.where(solved[:n_own], scale * src, 0.0)
@@ -359,6 +372,11 @@ class Simulation:
         p_own = np.zeros(n_own)
         p_own[loc.is_ppe] = np.maximum(p_rows, 0.0)
         p = self._with_halo(p=p_own)["p"]
+        if not self.walls_solved:
+            rg = self.rho * self.g
+            p_own = op.wall_pressure(loc.x, p, loc.kind, FLUID, _IS_WALL, loc.sp, loc.si,
+                                     lc.re_n, rg[0], rg[1], n_own)
+            p = self._with_halo(p=p_own)["p"]
         p_own = op.dummy_pressure(loc.x, p, loc.kind, _WALL_OF, loc.indptr, loc.indices,
                                   lc.re_lap, self.rho * self.case.fluid.gravity, n_own)
         p = self._with_halo(p=p_own)["p"]
@@ -427,6 +445,8 @@ def _joined(own: dict[str, np.ndarray], halo: dict[str, np.ndarray]) -> dict[str
 
 # For each kind code, the kind of wall a dummy takes its pressure from (-1: not a dummy).
 _WALL_OF = np.array([-1, -1, WALL, -1, BODY], np.int64)
+# Kinds whose pressure a Neumann wall extrapolates from the fluid ([mps] wall_pressure).
+_IS_WALL = np.array([k in (WALL, BODY) for k in range(5)])
 
 
 def _ppe_weight(kind: np.ndarray) -> np.ndarray:

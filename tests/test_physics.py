@@ -13,9 +13,12 @@ from parmps.solver import Simulation
 from tests_helpers import CASES, small_wedge_toml
 
 
-def test_still_water_is_hydrostatic(comm_self):
-    """Bottom pressure within 5 % of rho g H after 0.25 s, no particle leaves the water."""
-    case = replace_case(load_case(f"{CASES}/still_water.toml"), time={"t_end": 0.25})
+@pytest.mark.parametrize("mps", [{}, {"wall_pressure": "extrapolated", "wall_slip": "free"}],
+                         ids=["solved walls", "Neumann free-slip walls"])
+def test_still_water_is_hydrostatic(comm_self, mps):
+    """Bottom pressure within 5 % of rho g H after 0.25 s, no particle leaves the water; with
+    the walls in the PPE (default) and with the Neumann wall of [mps] wall_pressure."""
+    case = replace_case(load_case(f"{CASES}/still_water.toml"), time={"t_end": 0.25}, mps=mps)
     sim = Simulation(case, comm_self)
     sim.initialise()
     n = round(case.time.t_end / case.time.dt)

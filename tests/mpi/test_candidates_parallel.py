@@ -1,6 +1,8 @@
-"""The issue #14 candidates (particle shifting, ECS source, relaxation time) give the same
-wedge on 2 ranks as serially: the shift reads halo positions, velocities and surface flags."""
+"""The issue #14 candidates (particle shifting, ECS source, relaxation time; the Neumann,
+free-slip wall) give the same wedge on 2 ranks as serially: the shift reads halo positions,
+velocities and surface flags, the wall models halo pressures and velocities."""
 import numpy as np
+import pytest
 from mpi4py import MPI
 
 from parmps.config import parse_case
@@ -27,8 +29,18 @@ def _run(case, comm, steps):
     return fy, parts
 
 
-def test_candidates_match_serial():
-    case = parse_case(small_wedge_toml(45.0, t_end=0.02, extra=MPS).replace(
+WALLS = """[mps]
+gradient = "kernel"
+divergence = "kernel"
+gamma = 0.0
+wall_pressure = "extrapolated"
+wall_slip = "free"
+"""
+
+
+@pytest.mark.parametrize("mps", [MPS, WALLS], ids=["shifting+ecs", "neumann+slip"])
+def test_candidates_match_serial(mps):
+    case = parse_case(small_wedge_toml(45.0, t_end=0.02, extra=mps).replace(
         "[output]", "[solver]\nrtol = 1e-12\nmax_it = 2000\n[output]"))
     fy_par, parts_par = _run(case, WORLD, 40)
     ref = _run(case, MPI.COMM_SELF, 40) if WORLD.rank == 0 else None
