@@ -96,7 +96,8 @@ class MPS:
                        doc="pressure gradient: (p_j - p_min) with W / r^2 weights (Koshizuka & "
                            "Oka), the paper's (p_i + p_j) form (eq. 4), or (p_j - p_min) with "
                            "kernel-derivative weights |W'| (with divergence = \"kernel\": "
-                           "stable at any dt, noisier force)")
+                           "stable at any dt, noisier force), or that renormalised "
+                           "(\"corrected\": exact for hydrostatics up to a flat surface)")
     gamma: float = _f(0.05, lo=0.0, hi=1.0,
                       doc="weight of the density term in the mixed PPE source (Lee et al. "
                           "2011: 0.01-0.05)")

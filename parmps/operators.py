@@ -127,6 +127,50 @@ def gradient_kernel(x, p, indptr, indices, re, m0, n_rows):
     return _gradient(x, p, indptr, indices, re, m0, n_rows, True, _REF_MIN)
 
 
+@numba.njit(cache=True, inline="always")
+def _moment_inverse(x, indptr, indices, re, i):
+    """(ok, a, b, c) with [[a, b], [b, c]] = M_i^-1, M_i = sum_j |W'(r_ij)| / r_ij r_ij (x) r_ij
+    over the neighbours within re; ok is false where M_i is near singular (a one-sided support:
+    free surface, spray)."""
+    mxx = 0.0
+    mxy = 0.0
+    myy = 0.0
+    for k in range(indptr[i], indptr[i + 1]):
+        j = indices[k]
+        dx, dy = _offset(x, i, j)
+        r = np.hypot(dx, dy)
+        if r < re and r > 0.0:
+            c = _dw(r, re) / r
+            mxx += c * dx * dx
+            mxy += c * dx * dy
+            myy += c * dy * dy
+    det = mxx * myy - mxy * mxy
+    if det <= _CORRECTION_DET * (mxx + myy) ** 2:
+        return False, 0.0, 0.0, 0.0
+    return True, myy / det, -mxy / det, mxx / det
+
+
+@numba.njit(cache=True)
+def gradient_corrected(x, p, indptr, indices, re, m0, n_rows):
+    """<grad p>_i = M_i^-1 sum_j |W'| / r (p_j - p^_i) r_ij, p^_i the local minimum (as in
+    ``gradient_kernel``), M_i as in ``_moment_inverse``: the kernel gradient renormalised
+    (Randles & Libersky 1996; the corrective matrix of Khayyer & Gotoh 2011 with their p^_i).
+    Equal to ``gradient_kernel`` on the lattice (M = m0 / D I).  Exact for linear p wherever
+    sum_j |W'| / r r_ij = 0 or p_i is the local minimum: inside the fluid, and on a flat free
+    surface, where the uncorrected sum over the half support reads half of grad p (so a
+    surface particle of a hydrostatic column falls at g / 2).  ``gradient_kernel`` where M_i
+    is near singular."""
+    g = _gradient(x, p, indptr, indices, re, 2.0, n_rows, True, _REF_MIN)
+    for i in range(n_rows):
+        ok, a, b, c = _moment_inverse(x, indptr, indices, re, i)
+        if not ok:
+            a, b, c = 2.0 / m0, 0.0, 2.0 / m0
+        gx, gy = g[i, 0], g[i, 1]
+        g[i, 0] = a * gx + b * gy
+        g[i, 1] = b * gx + c * gy
+    return g
+
+
 @numba.njit(cache=True)
 def gradient_sym(x, p, indptr, indices, re, n0, n_rows):
     """<grad p>_i = D / n0 sum_j (p_j + p_i) r_ij / |r_ij|^2 W(r_ij)  (eq. 4).
@@ -453,6 +497,8 @@ def gradient_min(x, p, indptr, indices, re, n0, n_rows):
 
 # What the gradients subtract from p_j: the neighbourhood minimum, p_i, or -p_i.
 _REF_MIN, _REF_SELF, _REF_MINUS_SELF = 0, 1, 2
+# det M / (tr M)^2 below which the renormalisation is left out (1/4 for an isotropic M).
+_CORRECTION_DET = 0.05
 
 
 @numba.njit(cache=True)

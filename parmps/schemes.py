@@ -88,7 +88,9 @@ def _on_short_list(loop: Callable, norm: str) -> Callable:
 for _name, _loop, _weights, _doc in (
         ("min", op.gradient_min, "mps", "(p_j - p_min) r_ij / r^2 W (Koshizuka & Oka 1996)"),
         ("sum", op.gradient_sym, "mps", "(p_i + p_j) r_ij / r^2 W (seed paper eq. 4)"),
-        ("kernel", op.gradient_kernel, "kernel", "(p_j - p_min) r_ij / r |W'| / m0")):
+        ("kernel", op.gradient_kernel, "kernel", "(p_j - p_min) r_ij / r |W'| / m0"),
+        ("corrected", op.gradient_corrected, "kernel",
+         "M_i^-1 sum_j (p_j - p_min) r_ij |W'| / r (renormalised kernel gradient)")):
     GRADIENTS.register(_name, weights=_weights, radius="re_n", doc=_doc)(
         _on_short_list(_loop, "m0" if _weights == "kernel" else "n0"))
 

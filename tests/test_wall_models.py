@@ -71,3 +71,24 @@ def test_free_slip_wall_keeps_its_normal_and_takes_the_fluid_tangential_velocity
     deep = (kind == DUMMY) & (x[:, 1] < -3.5 * L0)      # no fluid within re_lap: unchanged
     assert deep.sum() > 10
     np.testing.assert_allclose(out[deep], u[deep], atol=1e-12)
+
+
+def test_corrected_gradient_is_the_kernel_one_on_the_lattice_and_exact_at_a_flat_surface():
+    """Hydrostatic column p = rho g (y_top - y): the renormalised gradient reads (0, -rho g)
+    inside and on the surface row (the kernel gradient reads half of it there), and equals the
+    kernel gradient wherever the support is full."""
+    from parmps.operators import gradient_corrected, gradient_kernel
+    ii, jj = np.meshgrid(np.arange(20), np.arange(12), indexing="ij")
+    x = np.stack([ii.ravel() * L0, -jj.ravel() * L0], axis=1).astype(float)   # top row y = 0
+    p = RHO * G * (0.0 - x[:, 1])
+    ip, ind = neighbor_lists(x, len(x), LC.re_n, L0)
+    gc = gradient_corrected(x, p, ip, ind, LC.re_n, LC.m0, len(x))
+    gk = gradient_kernel(x, p, ip, ind, LC.re_n, LC.m0, len(x))
+    mid = _middle(x)
+    inside = mid & (x[:, 1] < -3.5 * L0) & (x[:, 1] > -7.5 * L0)
+    surface = mid & (x[:, 1] > -0.5 * L0)
+    for rows in (inside, surface):
+        np.testing.assert_allclose(gc[rows], np.tile([0.0, -RHO * G], (rows.sum(), 1)),
+                                   atol=1e-9 * RHO * G)
+    np.testing.assert_allclose(gk[inside], gc[inside], atol=1e-9 * RHO * G)
+    np.testing.assert_allclose(gk[surface, 1], -0.5 * RHO * G, rtol=0.05)
