@@ -159,6 +159,10 @@ class MPS:
 class Solver:
     rtol: float = _f(1.0e-8, lo=0.0, lo_open=True, hi=0.1, doc="KSP relative tolerance")
     max_it: int = _f(500, lo=1, hi=100000, doc="KSP iteration limit")
+    amg_reuse: int = _f(1, lo=1, hi=1000,
+                        doc="steps a preconditioner (BoomerAMG hierarchy) is reused for, rows "
+                            "mapped by particle; rebuilt sooner when the KSP needs 2 more "
+                            "iterations than with a fresh one (1: rebuilt every step)")
     petsc_options: dict = _f({}, kind=dict,
                              doc="extra PETSc options under the ppe_ prefix, e.g. "
                                  "{ pc_hypre_boomeramg_strong_threshold = \"0.5\" }")

@@ -28,22 +28,42 @@ class Decomposition:
         self.rebalances = 0
         self._send_idx: list[np.ndarray] = []
         self._recv_counts = np.zeros(self.size, np.int64)
+        #: what this rank has sent since construction: point-to-point messages and their
+        #: bytes (halo, refresh, migration), and collective calls (reductions, Alltoall)
+        self.traffic = {"messages": 0, "bytes": 0, "collectives": 0}
 
     # ---- reductions (empty ranks contribute the neutral element) ----
     def sum(self, value):
+        self.traffic["collectives"] += 1
         return self.comm.allreduce(value, op=MPI.SUM)
 
     def max(self, value):
+        self.traffic["collectives"] += 1
         return self.comm.allreduce(value, op=MPI.MAX)
 
     def min(self, value):
+        self.traffic["collectives"] += 1
         return self.comm.allreduce(value, op=MPI.MIN)
 
     def any(self, flag: bool) -> bool:
+        self.traffic["collectives"] += 1
         return bool(self.comm.allreduce(bool(flag), op=MPI.LOR))
+
+    def sums_and_maxes(self, sums: list[float], maxes: list[float]
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Global sums and maxima of several values: one Allreduce per operation however many
+        values each carries (the step's end needs five, in two calls)."""
+        a = np.asarray(sums, np.float64)
+        b = np.asarray(maxes, np.float64)
+        out_a, out_b = np.empty_like(a), np.empty_like(b)
+        self.comm.Allreduce(a, out_a, op=MPI.SUM)
+        self.comm.Allreduce(b, out_b, op=MPI.MAX)
+        self.traffic["collectives"] += 2
+        return out_a, out_b
 
     def exscan(self, n: int) -> int:
         """Sum of n over lower ranks (the offset of this rank's global rows)."""
+        self.traffic["collectives"] += 1
         counts = self.comm.allgather(int(n))
         return int(sum(counts[: self.rank]))
 
@@ -98,6 +118,7 @@ class Decomposition:
         if recv_counts is None:
             recv_counts = np.empty(size, np.int64)
             comm.Alltoall(send_counts, recv_counts)
+            self.traffic["collectives"] += 1
         offsets = np.concatenate([[0], np.cumsum(recv_counts)])
         out, reqs, keep = {}, [], []
         for tag, (k, v) in enumerate(parts.items()):
@@ -113,6 +134,8 @@ class Decomposition:
                     buf = np.ascontiguousarray(v[dest_lists[r]])
                     keep.append(buf)
                     reqs.append(comm.Isend(buf, dest=int(r), tag=tag))
+                    self.traffic["messages"] += 1
+                    self.traffic["bytes"] += buf.nbytes
             out[k] = recv
         MPI.Request.Waitall(reqs)
         return out, recv_counts

@@ -164,24 +164,65 @@ class SolveStats:
     reason: int = 0
     setup_s: float = 0.0
     solve_s: float = 0.0
+    rebuilt: bool = True          # a new preconditioner hierarchy was built for this solve
+
+
+class _Reused:
+    """PETSc python PC: an earlier step's preconditioner applied through the row permutation
+    between that step's numbering and this one's (y = S^T M_old^-1 S x)."""
+
+    def __init__(self, pc_old, scatter, x_old, y_old) -> None:
+        self.pc_old, self.scatter, self.x_old, self.y_old = pc_old, scatter, x_old, y_old
+
+    def apply(self, pc, x, y) -> None:
+        from petsc4py import PETSc
+        self.scatter.scatter(x, self.x_old, PETSc.InsertMode.INSERT_VALUES,
+                             PETSc.ScatterMode.FORWARD)
+        self.pc_old.apply(self.x_old, self.y_old)
+        self.scatter.scatter(self.y_old, y, PETSc.InsertMode.INSERT_VALUES,
+                             PETSc.ScatterMode.REVERSE)
 
 
 class PressureSolver:
-    """Builds each step's matrix and solver and releases both after the solve."""
+    """Builds each step's matrix and solves it; the preconditioner (BoomerAMG hierarchy) of a
+    step is reused for up to ``reuse`` steps.
 
-    def __init__(self, comm, rtol: float, max_it: int, options: dict | None = None) -> None:
+    Reuse: the matrix changes little from one step to the next, but particles are renumbered
+    (cell order, migration), so an old hierarchy is applied through the permutation from the
+    rows of this step to the rows it was built for (``solve``'s ``rows`` and ``ref_rows``, the
+    global row each particle has now and had then).  It is rebuilt after ``reuse`` steps, when
+    a solve needs more than REBUILD_EXTRA iterations beyond the fresh hierarchy's first solve,
+    after ``invalidate`` (restart, checkpoint: so a restarted run repeats the uninterrupted one
+    bit for bit) and whenever a row has no earlier counterpart.  Cost: the old matrix and its
+    hierarchy stay in memory between rebuilds."""
+
+    REBUILD_EXTRA = 2
+
+    def __init__(self, comm, rtol: float, max_it: int, options: dict | None = None,
+                 reuse: int = 1) -> None:
         init_petsc()
         from petsc4py import PETSc
         self.PETSc = PETSc
         self.comm = comm
         set_options(options)
         self.rtol, self.max_it = rtol, max_it
+        self.atol = 1e-50          # absolute tolerance on the residual's 2-norm (Pa x W sums)
+        self.reuse = max(1, int(reuse))
         self.ksp = None
         self.A = None
         self._csr = None
+        self._old = None           # (ksp, A, csr, x, y) of the hierarchy being reused
+        self._age = 0
+        self._its0 = 0
+        self._stale = True
         self.ev_assemble = log_event("PPEAssemble")
         self.ev_setup = log_event("PPESetup")
         self.ev_solve = log_event("PPESolve")
+
+    def invalidate(self) -> None:
+        """Build a fresh hierarchy at the next solve (collective by construction: call it on
+        every rank at the same step)."""
+        self._stale = True
 
     def set_operator(self, n_local: int, indptr: np.ndarray, cols: np.ndarray,
                      vals: np.ndarray) -> None:
@@ -208,13 +249,14 @@ class PressureSolver:
         self.A = A
         self.ev_assemble.end()
 
-    def solve(self, rhs: np.ndarray, guess: np.ndarray) -> tuple[np.ndarray, SolveStats]:
+    def solve(self, rhs: np.ndarray, guess: np.ndarray, rows: np.ndarray | None = None,
+              ref_rows: np.ndarray | None = None) -> tuple[np.ndarray, SolveStats]:
         """Solve A p = rhs with the operator of ``set_operator``; returns (p_local, stats).
 
-        The matrix, the KSP and its AMG hierarchy are released afterwards (collective: every
-        rank solves every step), so nothing of this size is held between steps; the hierarchy
-        is rebuilt each step anyway because the matrix changes.
-        """
+        ``rows``: the global row of each local row; ``ref_rows``: the global row the same
+        particle had when the current hierarchy was built (-1: none), both only needed for
+        reuse.  Without reuse the matrix, the KSP and its hierarchy are released afterwards."""
+        PETSc = self.PETSc
         st = SolveStats()
         A = self.A
         b = A.createVecRight()
@@ -223,9 +265,31 @@ class PressureSolver:
         x.array[:] = guess
         t1 = time.perf_counter()
         self.ev_setup.begin()
-        ksp = self.ksp = self._new_ksp()
-        ksp.setOperators(A)
-        ksp.setUp()
+        reuse = self.reuse > 1 and self._old is not None and not self._stale \
+            and self._age < self.reuse and rows is not None and ref_rows is not None
+        if self.reuse > 1 and self._old is not None:
+            # every rank must take the same branch: a row without a counterpart anywhere
+            # forces a rebuild everywhere
+            missing = ref_rows is None or bool(np.any(ref_rows < 0))
+            reuse = reuse and not self.comm.allreduce(missing, op=_mpi_lor())
+        scatter = None
+        if reuse:
+            old_ksp, _, _, x_old, y_old = self._old
+            scatter = PETSc.Scatter().create(
+                x, PETSc.IS().createGeneral(rows.astype(PETSc.IntType), comm=self.comm),
+                x_old, PETSc.IS().createGeneral(ref_rows.astype(PETSc.IntType),
+                                                comm=self.comm))
+            ksp = self.ksp = self._new_ksp()
+            ksp.setOperators(A)
+            pc = ksp.getPC()
+            pc.setType(PETSc.PC.Type.PYTHON)
+            pc.setPythonContext(_Reused(old_ksp.getPC(), scatter, x_old, y_old))
+            ksp.setUp()
+        else:
+            self._drop_old()
+            ksp = self.ksp = self._new_ksp()
+            ksp.setOperators(A)
+            ksp.setUp()
         self.ev_setup.end()
         t2 = time.perf_counter()
         self.ev_solve.begin()
@@ -234,12 +298,31 @@ class PressureSolver:
         t3 = time.perf_counter()
         st.iterations = ksp.getIterationNumber()
         st.reason = int(ksp.getConvergedReason())
+        st.rebuilt = not reuse
         p = x.array.copy()
         b.destroy()
         x.destroy()
-        self._release()
+        if scatter is not None:
+            # drop the python context first: it and the PC reference each other, which would
+            # keep this step's PC, matrix and CSR arrays alive until Python's cycle collector
+            ksp.getPC().setType(PETSc.PC.Type.NONE)
+            scatter.destroy()
+        if reuse:
+            self._age += 1
+            if st.iterations > self._its0 + self.REBUILD_EXTRA:
+                self._stale = True           # global: the iteration count is
+            self._release()
+        elif self.reuse > 1:
+            # keep this step's KSP (its hierarchy) and matrix for the next steps
+            self._old = (self.ksp, self.A, self._csr, self.A.createVecRight(),
+                         self.A.createVecRight())
+            self.ksp, self.A, self._csr = None, None, None
+            self._age, self._its0, self._stale = 1, st.iterations, False
+        else:
+            self._release()
         st.setup_s, st.solve_s = t2 - t1, t3 - t2
         if st.reason < 0:
+            self._stale = True
             raise SolveError(f"PPE solve diverged (KSP reason {st.reason}: "
                              f"{_reason_name(self.PETSc, st.reason)}) after {st.iterations} "
                              "iterations")
@@ -251,13 +334,20 @@ class PressureSolver:
         preconditioner (GAMG keeps its coarse solver's sizes across a reset)."""
         ksp = self.PETSc.KSP().create(comm=self.comm)
         ksp.setOptionsPrefix(PREFIX)
-        ksp.setTolerances(rtol=self.rtol, atol=1e-50, max_it=self.max_it)
+        ksp.setTolerances(rtol=self.rtol, atol=self.atol, max_it=self.max_it)
         ksp.setInitialGuessNonzero(True)
         ksp.setFromOptions()
         return ksp
 
+    def _drop_old(self) -> None:
+        if self._old is not None:
+            ksp, A, _, xo, yo = self._old
+            for obj in (xo, yo, ksp, A):
+                obj.destroy()
+            self._old = None
+
     def _release(self) -> None:
-        """Drop the solver, its preconditioner's data and the matrix (collective)."""
+        """Drop this step's solver, its preconditioner's data and the matrix (collective)."""
         if self.ksp is not None:
             self.ksp.destroy()
             self.ksp = None
@@ -268,6 +358,12 @@ class PressureSolver:
 
     def destroy(self) -> None:
         self._release()
+        self._drop_old()
+
+
+def _mpi_lor():
+    from mpi4py import MPI
+    return MPI.LOR
 
 
 def _reason_name(PETSc, reason: int) -> str:

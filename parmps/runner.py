@@ -215,6 +215,8 @@ def _checkpoint(sim: Simulation, path: str, w: _Writer) -> None:
         w.call(w.out.flush)          # the output holds at least what the checkpoint does
         w.call(write_checkpoint, path, parts, sim.step_no, sim.t, sim.body_ref, sim.body_vel,
                sim.case.text, sim.decomp.size)
+    # a run restarted from here starts with a fresh preconditioner: so does this one
+    sim.ppe.invalidate()
 
 
 def _coefficient(out, case: Case) -> float | None:

@@ -143,7 +143,7 @@ class Simulation:
         self.diffusion = DIFFUSION[m.shifting_form]
         self.c0 = concentration_norm(self.l0, self.lc.re_n)
         self.ppe = PressureSolver(comm, case.solver.rtol, case.solver.max_it,
-                                  case.solver.petsc_options)
+                                  case.solver.petsc_options, case.solver.amg_reuse)
         self.clock = PhaseClock(log_event)
         self.step_no = 0
         self.t = 0.0
@@ -188,6 +188,9 @@ class Simulation:
                         self._ppe_weight(parts["kind"]) if dec.rank == 0 else np.zeros(0))
         own = dec.owner(x) == dec.rank
         self.parts = {k: v[own] for k, v in parts.items()}
+        # the PPE row each particle had when the reused preconditioner was built
+        self.parts["ppe_ref"] = np.full(len(self.parts["gid"]), -1, np.int64)
+        self.ppe.invalidate()
 
     def settle(self, duration: float) -> int:
         """Let the water settle under gravity with the body held still, then restart the clock
@@ -242,7 +245,11 @@ class Simulation:
             nd, surf_own, solved = self._free_surface(loc)
         with clock.phase(ph, "assemble"):
             rhs = self._assemble(loc, nd, solved)
-        p_rows, info.ppe = self.ppe.solve(rhs, self.parts["p"][loc.is_ppe])
+        rows = loc.grow[:loc.n_own][loc.is_ppe]
+        p_rows, info.ppe = self.ppe.solve(rhs, self.parts["p"][loc.is_ppe], rows,
+                                          self.parts["ppe_ref"][loc.is_ppe])
+        if info.ppe.rebuilt and self.ppe.reuse > 1:   # rows the new hierarchy was built for
+            self.parts["ppe_ref"][loc.is_ppe] = rows
         ph["amg_setup"] += info.ppe.setup_s
         ph["ksp_solve"] += info.ppe.solve_s
         with clock.phase(ph, "correct"):
@@ -407,23 +414,24 @@ class Simulation:
         P, dec, dt = self.parts, self.decomp, self.dt
         self.body_ref = self.body_ref + dt * self.body_vel
         f_loc = -(P["p"][:, None] * P["an"]).sum(axis=0) if len(P["p"]) else np.zeros(2)
-        fx, fy = dec.sum(float(f_loc[0])), dec.sum(float(f_loc[1]))
         fluid_own = P["kind"] == FLUID
         speed = np.hypot(P["u"][fluid_own, 0], P["u"][fluid_own, 1])
-        vmax = dec.max(float(speed.max()) if speed.size else 0.0)
-        self._check_state(P, fluid_own, vmax)
-        self.step_no += 1
-        self.t = self.step_no * dt
-        return fx, fy, vmax
-
-    def _check_state(self, P, fluid_own, vmax: float) -> None:
         x0, x1, y0, y1 = self.bounds_tank
         xf = P["x"][fluid_own]
         bad_nan = not (np.isfinite(P["x"]).all() and np.isfinite(P["u"]).all()
                        and np.isfinite(P["p"]).all())
         out = int(((xf[:, 0] < x0) | (xf[:, 0] > x1) | (xf[:, 1] < y0) | (xf[:, 1] > y1)).sum())
-        nan_any = self.decomp.any(bad_nan)
-        out_tot = self.decomp.sum(out)
+        # the force, the state checks and the fastest particle in one reduction per operation
+        (fx, fy, out_tot), (vmax, nan_any) = dec.sums_and_maxes(
+            [float(f_loc[0]), float(f_loc[1]), out],
+            [float(speed.max()) if speed.size else 0.0, float(bad_nan)])
+        self._check_state(bool(nan_any), int(out_tot), float(vmax))
+        self.step_no += 1
+        self.t = self.step_no * dt
+        return float(fx), float(fy), float(vmax)
+
+    def _check_state(self, nan_any: bool, out_tot: int, vmax: float) -> None:
+        """Raise BlowUp on every rank alike (the arguments are global)."""
         if nan_any or not math.isfinite(vmax):
             raise BlowUp("NaN in particle positions, velocities or pressure")
         if out_tot:

@@ -42,6 +42,7 @@ def worker(case_path: str, steps: int, warmup: int, out_json: str, spacing: floa
         sim.step()
     totals = dict.fromkeys(PHASES, 0.0)
     its = 0
+    traffic0 = dict(sim.decomp.traffic)
     comm.Barrier()
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -55,6 +56,9 @@ def worker(case_path: str, steps: int, warmup: int, out_json: str, spacing: floa
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0     # MiB on Linux
     rss_all = comm.allreduce(rss, op=MPI.SUM)
     halo = comm.allreduce(sim.decomp.halo_count(), op=MPI.SUM)
+    # point-to-point messages and bytes sent per rank per step (max over ranks), collectives
+    traffic = {k: comm.allreduce((v - traffic0[k]) / steps, op=MPI.MAX)
+               for k, v in sim.decomp.traffic.items()}
     if comm.rank == 0:
         ppe = per["amg_setup"] + per["ksp_solve"]
         n_steps = round(case.time.t_end / case.time.dt)
@@ -63,7 +67,9 @@ def worker(case_path: str, steps: int, warmup: int, out_json: str, spacing: floa
                "step_s": wall, "ppe_s": ppe, "ratio": wall / ppe if ppe else float("nan"),
                "phases_s": per, "ksp_iterations": its / steps,
                "peak_rss_mib": rss_all, "kib_per_particle": rss_all * 1024 / counts["particles"],
-               "halo_particles": halo, "projected_run_s": wall * n_steps, "t_end": case.time.t_end}
+               "halo_particles": halo, "traffic_per_step": traffic,
+               "us_per_particle_step": wall / counts["particles"] * 1e6,
+               "projected_run_s": wall * n_steps, "t_end": case.time.t_end}
         with open(out_json, "w") as fh:
             json.dump(res, fh)
     sim.destroy()
@@ -116,6 +122,11 @@ def main() -> int:
                   + (f", speedup {r['speedup']:.2f}" if r["speedup"] else ""), flush=True)
             print(f"  phases (ms/step, max over ranks, {a.steps} steps after {a.warmup} "
                   f"warm-up): {ph}", flush=True)
+            tr = r["traffic_per_step"]
+            print(f"  {r['us_per_particle_step']:.2f} us per particle-step; per rank per step "
+                  f"(max): {tr['messages']:.0f} messages, {tr['bytes'] / 1024:.0f} KiB, "
+                  f"{tr['collectives']:.0f} parmps collectives (PETSc's own not counted)",
+                  flush=True)
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(results, fh, indent=2)

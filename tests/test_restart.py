@@ -149,7 +149,7 @@ def test_blowup_checks_name_the_cause(comm_self, fault, cause):
     else:
         P["x"][i] = [-1.0, 0.2]
     with pytest.raises(BlowUp, match=cause):
-        sim._check_state(P, fluid, 1.0)
+        sim._body_and_force()          # the force reduction carries the checks
     sim.destroy()
 
 

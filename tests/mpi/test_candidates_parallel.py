@@ -1,11 +1,12 @@
 """The issue #14 candidates (particle shifting, ECS source, relaxation time; the Neumann,
 free-slip wall) give the same wedge on 2 ranks as serially: the shift reads halo positions,
-velocities and surface flags, the wall models halo pressures and velocities."""
+velocities and surface flags, the wall models halo pressures and velocities; a reused
+preconditioner maps rows across ranks after migration."""
 import numpy as np
 import pytest
 from mpi4py import MPI
 
-from parmps.config import parse_case
+from parmps.config import parse_case, replace_case
 from parmps.solver import Simulation
 from tests_helpers import assert_all, small_wedge_toml
 
@@ -38,10 +39,12 @@ wall_slip = "free"
 """
 
 
-@pytest.mark.parametrize("mps", [MPS, WALLS], ids=["shifting+ecs", "neumann+slip"])
-def test_candidates_match_serial(mps):
+@pytest.mark.parametrize("mps,reuse", [(MPS, 1), (WALLS, 1), ("", 4)],
+                         ids=["shifting+ecs", "neumann+slip", "amg_reuse"])
+def test_candidates_match_serial(mps, reuse):
     case = parse_case(small_wedge_toml(45.0, t_end=0.02, extra=mps).replace(
         "[output]", "[solver]\nrtol = 1e-12\nmax_it = 2000\n[output]"))
+    case = replace_case(case, solver={"amg_reuse": reuse})
     fy_par, parts_par = _run(case, WORLD, 40)
     ref = _run(case, MPI.COMM_SELF, 40) if WORLD.rank == 0 else None
     fy_ser, parts_ser = WORLD.bcast(ref, root=0)
