@@ -43,8 +43,8 @@ def tool_main(argv: list[str]) -> int:
             return _similarity(args.deadrise, args.csv)
         path = args.h5
         if args.command == "info":
-            return _info(path)
-        return _plot(path, args.out_dir, args.times)
+            return _while_written(path, lambda: _info(path))
+        return _while_written(path, lambda: _plot(path, args.out_dir, args.times))
     except ArgError as exc:
         cmd = f"parmps {argv[0]}" if argv and argv[0] in TOOLS else "parmps"
         error_line(f"{exc} (see '{cmd} --help')")
@@ -56,6 +56,26 @@ def tool_main(argv: list[str]) -> int:
     except (KeyError, OSError) as exc:          # a damaged file (e.g. killed mid-write)
         error_line(f"{path}: cannot read ({one_line(exc)})")
     return EXIT_INPUT
+
+
+#: Reads of an output that a running job is writing: attempts, and the pause between them (s).
+READ_ATTEMPTS, READ_PAUSE = 10, 0.3
+
+
+def _while_written(path: str, action):
+    """Run ``action`` (a read of ``path``); while a job holds the file (its lock file exists)
+    a read can meet a half-flushed block, so a failed read is retried a few times before it
+    counts as a damaged file."""
+    import time
+
+    from .output import lock_path
+    for attempt in range(READ_ATTEMPTS):
+        try:
+            return action()
+        except (KeyError, OSError, OutputError):
+            if attempt == READ_ATTEMPTS - 1 or not os.path.exists(lock_path(path)):
+                raise
+            time.sleep(READ_PAUSE)
 
 
 def _info(path: str) -> int:
