@@ -265,13 +265,12 @@ class PressureSolver:
         x.array[:] = guess
         t1 = time.perf_counter()
         self.ev_setup.begin()
-        reuse = self.reuse > 1 and self._old is not None and not self._stale \
-            and self._age < self.reuse and rows is not None and ref_rows is not None
-        if self.reuse > 1 and self._old is not None:
-            # every rank must take the same branch: a row without a counterpart anywhere
-            # forces a rebuild everywhere
-            missing = ref_rows is None or bool(np.any(ref_rows < 0))
-            reuse = reuse and not self.comm.allreduce(missing, op=_mpi_lor())
+        # every condition is the same on every rank, so every rank takes the same branch
+        reuse = (self.reuse > 1 and self._old is not None and not self._stale
+                 and self._age < self.reuse)
+        if reuse:        # a row without a counterpart on any rank: rebuild everywhere
+            missing = rows is None or ref_rows is None or bool(np.any(ref_rows < 0))
+            reuse = not self.comm.allreduce(int(missing))
         scatter = None
         if reuse:
             old_ksp, _, _, x_old, y_old = self._old
@@ -359,11 +358,6 @@ class PressureSolver:
     def destroy(self) -> None:
         self._release()
         self._drop_old()
-
-
-def _mpi_lor():
-    from mpi4py import MPI
-    return MPI.LOR
 
 
 def _reason_name(PETSc, reason: int) -> str:

@@ -188,8 +188,9 @@ class Simulation:
                         self._ppe_weight(parts["kind"]) if dec.rank == 0 else np.zeros(0))
         own = dec.owner(x) == dec.rank
         self.parts = {k: v[own] for k, v in parts.items()}
-        # the PPE row each particle had when the reused preconditioner was built
-        self.parts["ppe_ref"] = np.full(len(self.parts["gid"]), -1, np.int64)
+        if self.ppe.reuse > 1:   # the PPE row each particle had when the reused
+            # preconditioner was built (a field only then: it migrates with the particles)
+            self.parts["ppe_ref"] = np.full(len(self.parts["gid"]), -1, np.int64)
         self.ppe.invalidate()
 
     def settle(self, duration: float) -> int:
@@ -245,10 +246,12 @@ class Simulation:
             nd, surf_own, solved = self._free_surface(loc)
         with clock.phase(ph, "assemble"):
             rhs = self._assemble(loc, nd, solved)
-        rows = loc.grow[:loc.n_own][loc.is_ppe]
-        p_rows, info.ppe = self.ppe.solve(rhs, self.parts["p"][loc.is_ppe], rows,
-                                          self.parts["ppe_ref"][loc.is_ppe])
-        if info.ppe.rebuilt and self.ppe.reuse > 1:   # rows the new hierarchy was built for
+        rows = ref = None
+        if self.ppe.reuse > 1:
+            rows = loc.grow[:loc.n_own][loc.is_ppe]
+            ref = self.parts["ppe_ref"][loc.is_ppe]
+        p_rows, info.ppe = self.ppe.solve(rhs, self.parts["p"][loc.is_ppe], rows, ref)
+        if info.ppe.rebuilt and rows is not None:    # rows the new hierarchy was built for
             self.parts["ppe_ref"][loc.is_ppe] = rows
         ph["amg_setup"] += info.ppe.setup_s
         ph["ksp_solve"] += info.ppe.solve_s
