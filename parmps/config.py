@@ -120,6 +120,10 @@ class MPS:
     re_density: float = _f(2.1, lo=1.5, hi=4.5, unit="l0",
                            doc="radius of number density, gradient, divergence, surface test")
     re_laplacian: float = _f(4.0, lo=1.5, hi=5.0, unit="l0", doc="radius of the Laplacian")
+    laplacian: str = _f("mps", choices=("mps", "kernel"),
+                        doc="PPE operator: the MPS Laplacian with W weights (Koshizuka & Oka, "
+                            "seed eq. 5) or the kernel Laplacian with |W'| / r weights, both "
+                            "at re_laplacian (the viscous term keeps the MPS form)")
     gradient: str = _f("min", choices=GRADIENTS.choices(),
                        doc="pressure gradient: (p_j - p_min) with W / r^2 weights (Koshizuka & "
                            "Oka), the paper's (p_i + p_j) form (eq. 4), or (p_j - p_min) with "

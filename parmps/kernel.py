@@ -76,6 +76,7 @@ class LatticeConstants:
     lam: float         # lambda of eq. 6 with re_lap (m^2)
     f0: float          # |F| of eq. 8 (dimensionless) for a surface particle
     m0: float          # -sum W'(r) r with re_n: normalises the kernel-derivative operators
+    m0_lap: float      # the same with re_lap (the kernel Laplacian, [mps] laplacian)
     dim: int = 2
 
 
@@ -98,4 +99,5 @@ def lattice_constants(l0: float, re_n_over_l0: float = 2.1, re_lap_over_l0: floa
     f_vec = (dim / n0) * ((-rij) / r_n[below, None] * w_n[below, None]).sum(axis=0)
     f0 = float(np.linalg.norm(f_vec))
     m0 = float((-weight_derivative(r_n, re_n) * r_n).sum())
-    return LatticeConstants(l0, re_n, re_lap, n0, n0_lap, lam, f0, m0, dim)
+    m0_lap = float((-weight_derivative(r_l, re_lap) * r_l).sum())
+    return LatticeConstants(l0, re_n, re_lap, n0, n0_lap, lam, f0, m0, m0_lap, dim)

@@ -259,7 +259,8 @@ def screening_diagonal(rho: float, alpha: float, dt: float, n0_lap: float, lam: 
 
 
 @numba.njit(cache=True)
-def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, diag_surface):
+def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, diag_surface,
+             kernel=False):
     """CSR of the negated PPE operator for the owned PPE particles, global column numbers, and
     <div u>_i at the same radius for the solved rows (0 elsewhere), from the same pairs.
 
@@ -273,6 +274,14 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
     arrays are cut to their exact length, so the step holds no oversized buffer while hypre
     builds its hierarchy.  The divergence is ``divergence`` with radius re over every
     neighbour (dummies included: they carry their wall's velocity).
+
+    With ``kernel`` the pair weight is |W'(r_ij)| / r_ij instead of W (and ``n0`` is m0 at
+    re): row i reads sum_j |W'|/r (p_i - p_j), i.e. the kernel Laplacian
+    <lap p>_i = 2D / m0 sum_j |W'(r_ij)| / r_ij (p_j - p_i) (exact for quadratics on the
+    lattice, since sum |W'| r = m0) times -m0 / 2D, and the divergence is
+    ``divergence_kernel``'s form at re.  Its symbol grows to the lattice's Nyquist corner
+    (2.7 times the MPS Laplacian's at re = 2.1 l0), so particle-scale source noise makes
+    less pressure; the MPS form saturates at k l0 ~ 1.5.
     """
     n_loc = 0
     for i in range(n_rows):
@@ -303,8 +312,13 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                 r2 = dx * dx + dy * dy
                 if r2 >= re2:
                     continue
-                w = _w(np.sqrt(r2), re)
-                sd += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) / r2 * w
+                if kernel:              # |W'| / r for both: the kernel Laplacian
+                    dist = np.sqrt(r2)
+                    w = _dw(dist, re) / dist
+                    sd += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) * w
+                else:
+                    w = _w(np.sqrt(r2), re)
+                    sd += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) / r2 * w
                 if grow[j] < 0:
                     continue
                 diag += w

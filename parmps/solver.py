@@ -373,17 +373,21 @@ class Simulation:
         [mps] wall_density_term on wall and body rows.
         """
         lc, mp, dt, n_own = self.lc, self.case.mps, self.dt, loc.n_own
-        diag_extra = op.screening_diagonal(self.rho, mp.compressibility, dt, lc.n0_lap, lc.lam)
+        kernel_lap = mp.laplacian == "kernel"
+        # the operator's normaliser: L = 2D / norm sum_j c_ij (p_j - p_i), c = W or |W'| / r
+        n_lap, lam = (lc.m0_lap, 1.0) if kernel_lap else (lc.n0_lap, lc.lam)
+        diag_extra = op.screening_diagonal(self.rho, mp.compressibility, dt, n_lap, lam)
         u_div = loc.u
         if self.free_slip:
             u_div = self._with_halo(u=op.slip_velocity(loc.x, loc.u, loc.kind, FLUID, loc.indptr,
                                                        loc.indices, lc.re_lap, n_own))["u"]
         ip, cols, vals, div = op.ppe_rows(loc.x, u_div, loc.grow, solved, loc.indptr,
-                                          loc.indices, lc.re_lap, lc.n0_lap, n_own, diag_extra,
-                                          lc.n0_lap)
+                                          loc.indices, lc.re_lap,
+                                          lc.m0_lap if kernel_lap else lc.n0_lap, n_own,
+                                          diag_extra, lc.n0_lap, kernel_lap)
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         src = self.source(div, nd, lc.n0, self.gamma_of_kind[loc.kind[:n_own]], self.rho, dt)
-        scale = -lc.n0_lap * lc.lam / 4.0
+        scale = -n_lap * lam / 4.0
         rhs_all = np.where(solved[:n_own], scale * src, 0.0)
         self.ppe.set_operator(loc.n_rows, ip, cols, vals, loc.first_row)
         del ip, cols, vals                  # the solver keeps what it needs

@@ -46,16 +46,27 @@ def _operator_symbol(scheme, k: np.ndarray, radii: dict[str, float]) -> np.ndarr
     return 2.0 / norm * ((c * e)[:, None] * o).sum(axis=0)
 
 
-def symbols(k: np.ndarray, gradient: str = "kernel", divergence: str = "kernel",
-            re_n: float = 2.1, re_lap: float = 4.0) -> tuple[complex, np.ndarray, np.ndarray,
-                                                            np.ndarray]:
-    """(L, G, D, N) at wavenumber k (per l0, shape (2,)) for the gradient and divergence
-    registered under these names in ``parmps.schemes``; radii in l0."""
-    radii = {"re_n": re_n, "re_lap": re_lap}
+def laplacian_symbol(k: np.ndarray, re_lap: float = 4.0, laplacian: str = "mps") -> complex:
+    """Symbol of the PPE operator ([mps] laplacian): 2D / (lam n0) sum_j W (e^{ik.r_j} - 1)
+    ("mps", seed eq. 5) or 2D / m0 sum_j |W'| / r (e^{ik.r_j} - 1) ("kernel"); both -|k|^2
+    for long waves."""
     o_l, r_l, e_l = _lattice(re_lap, k)
+    if laplacian == "kernel":
+        dw = -weight_derivative(r_l, re_lap)
+        return 4.0 / (dw * r_l).sum() * (dw / r_l * e_l).sum()
     w_l = weight(r_l, re_lap)
     lam = (w_l * r_l**2).sum() / w_l.sum()
-    lap = 4.0 / (lam * w_l.sum()) * (w_l * e_l).sum()
+    return 4.0 / (lam * w_l.sum()) * (w_l * e_l).sum()
+
+
+def symbols(k: np.ndarray, gradient: str = "kernel", divergence: str = "kernel",
+            re_n: float = 2.1, re_lap: float = 4.0,
+            laplacian: str = "mps") -> tuple[complex, np.ndarray, np.ndarray, np.ndarray]:
+    """(L, G, D, N) at wavenumber k (per l0, shape (2,)) for the gradient and divergence
+    registered under these names in ``parmps.schemes`` and the PPE operator ``laplacian``;
+    radii in l0."""
+    radii = {"re_n": re_n, "re_lap": re_lap}
+    lap = laplacian_symbol(k, re_lap, laplacian)
     o, r, e = _lattice(re_n, k)
     dw = -weight_derivative(r, re_n)
     dens = -((dw / r * e)[:, None] * o).sum(axis=0) / weight(r, re_n).sum()

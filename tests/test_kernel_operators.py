@@ -208,3 +208,38 @@ def test_compressibility_diagonal_screens_over_dt_over_sqrt_rho_alpha(kl):
     kl = kl * l_eff / length
     expected = 8.0 * (1.0 - 1.0 / np.cosh(kl / 2.0)) / kl ** 2
     assert p_mid[1] / p_mid[0] == pytest.approx(expected, rel=0.02)
+
+
+def test_kernel_laplacian_rows_are_exact_for_a_quadratic_on_the_lattice():
+    """ppe_rows with kernel weights: row i is sum_j |W'|/r (p_i - p_j) = -(m0 / 2D) <lap p>_i,
+    and on the lattice sum_j |W'| / r r_ij^2 = m0, so p = x^2 + y^2 (lap p = 4) gives -m0,
+    at radii between lattice distances (|W'| does not vanish at re: a neighbour at exactly re
+    counts or not by round-off)."""
+    import scipy.sparse as sp
+    for re_lap in (2.1, 3.5):
+        c = lattice_constants(L0, 2.1, re_lap)
+        x = _lattice()
+        n = len(x)
+        ip, ind = neighbor_lists(x, n, c.re_lap + 0.5 * L0)
+        grow = np.arange(n, dtype=np.int64)
+        rows, cols, vals, _ = op.ppe_rows(x, np.zeros_like(x), grow, np.ones(n, bool), ip,
+                                          ind, c.re_lap, c.m0_lap, n, 0.0, 1.0, True)
+        a = sp.csr_matrix((vals, cols, rows), shape=(n, n))
+        f = x[:, 0] ** 2 + x[:, 1] ** 2
+        assert (a @ f)[0] == pytest.approx(-c.m0_lap, rel=1e-10)
+        assert abs(a - a.T).max() < 1e-12 * abs(a).max()          # symmetric, as the MPS form
+
+
+def test_kernel_ppe_rows_divergence_is_the_kernel_divergence():
+    x, rng = _jittered(20)
+    c = lattice_constants(L0, 2.1, 2.1)
+    u = rng.normal(size=x.shape)
+    n = len(x)
+    ip, ind = neighbor_lists(x, n, 5 * L0, L0)
+    grow = np.arange(n, dtype=np.int64)
+    grow[::7] = -1
+    solved = grow >= 0
+    _, _, _, div = op.ppe_rows(x, u, grow, solved, ip, ind, c.re_lap, c.m0_lap, n, 0.0, 1.0,
+                               True)
+    ref = op.divergence_kernel(x, u, ip, ind, c.re_n, c.m0, n)
+    np.testing.assert_allclose(div[solved], ref[solved], rtol=1e-12, atol=1e-9)

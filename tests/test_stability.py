@@ -69,3 +69,21 @@ def test_every_registered_operator_is_consistent_for_long_waves(gradient, diverg
     np.testing.assert_allclose(grad, 1j * k, rtol=2e-3)
     np.testing.assert_allclose(div, 1j * k, rtol=2e-3)
     assert lap.real == pytest.approx(-(k @ k), rel=2e-3)
+
+
+def test_kernel_laplacian_answers_short_waves_harder_and_keeps_the_kernel_pair_neutral():
+    """[mps] laplacian = "kernel" at 2.1 l0: the same long-wave symbol -|k|^2 as the MPS
+    Laplacian, 2.5-3 times its magnitude at the lattice's Nyquist corner (so a particle-scale
+    source makes that much less pressure), and with the kernel pair still no growth."""
+    from parmps.stability import laplacian_symbol
+    k_long = np.array([0.02, 0.01])
+    for lap in ("mps", "kernel"):
+        assert laplacian_symbol(k_long, 2.1, lap).real == pytest.approx(-(k_long @ k_long),
+                                                                        rel=1e-3)
+    for k in ([np.pi, 0.0], [np.pi, np.pi]):
+        ratio = (laplacian_symbol(np.array(k), 2.1, "kernel")
+                 / laplacian_symbol(np.array(k), 4.0, "mps")).real
+        assert 2.5 < ratio < 3.1
+    for gamma in (0.0, 0.02, 0.2):
+        amp, _ = max_amplification(gamma, 20, re_lap=2.1, laplacian="kernel")
+        assert amp <= 1.0 + 1e-6
