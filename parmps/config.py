@@ -175,6 +175,13 @@ class MPS:
     shifting_form: str = _f("fixed", choices=tuple(DIFFUSION),
                             doc="shifting diffusion D: A l0^2 (Lind et al. 2012) or the "
                                 "Courant-limited A l0 |u| dt (Skillen et al. 2013)")
+    free_surface: str = _f("dirichlet", choices=("dirichlet", "ghost"),
+                           doc="free-surface condition: p = 0 on the flagged surface particles "
+                               "(the Zhang-Wan test), or every fluid particle solved with the "
+                               "neighbours missing from its Laplacian's support taken at p = 0 "
+                               "and the density term faded out between surface_n_high and "
+                               "surface_n_low (continuous in the positions; the flags are "
+                               "kept for output and shifting)")
     surface_n_low: float = _f(0.8, lo=0.0, hi=1.0,
                               doc="n* below this fraction of n0: free surface")
     surface_n_high: float = _f(0.97, lo=0.0, hi=1.0,

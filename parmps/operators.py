@@ -260,7 +260,7 @@ def screening_diagonal(rho: float, alpha: float, dt: float, n0_lap: float, lam: 
 
 @numba.njit(cache=True)
 def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, diag_surface,
-             kernel=False):
+             kernel=False, ghost_full=0.0):
     """CSR of the negated PPE operator for the owned PPE particles, global column numbers, and
     <div u>_i at the same radius for the solved rows (0 elsewhere), from the same pairs.
 
@@ -282,6 +282,11 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
     ``divergence_kernel``'s form at re.  Its symbol grows to the lattice's Nyquist corner
     (2.7 times the MPS Laplacian's at re = 2.1 l0), so particle-scale source noise makes
     less pressure; the MPS form saturates at k l0 ~ 1.5.
+
+    With ``ghost_full`` > 0 (the lattice sum of the pair weight over a full support) the
+    neighbours missing from row i's support count as particles at p = 0: its diagonal grows by
+    max(0, ghost_full - sum_j c_ij) over every neighbour (walls and dummies fill the support),
+    a free-surface condition that varies continuously with the positions instead of a flag.
     """
     n_loc = 0
     for i in range(n_rows):
@@ -306,6 +311,7 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
         else:
             diag = diag_extra
             sd = 0.0
+            present = 0.0
             for k in range(indptr[i], indptr[i + 1]):
                 j = indices[k]
                 dx, dy = _offset(x, i, j)
@@ -319,6 +325,7 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                 else:
                     w = _w(np.sqrt(r2), re)
                     sd += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) / r2 * w
+                present += w
                 if grow[j] < 0:
                     continue
                 diag += w
@@ -326,6 +333,8 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                     cols[pos] = grow[j]
                     vals[pos] = -w
                     pos += 1
+            if ghost_full > 0.0 and present < ghost_full:
+                diag += ghost_full - present
             vals[start] = diag
             div[i] = 2.0 / n0 * sd
             for a in range(start + 1, pos):

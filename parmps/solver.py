@@ -143,6 +143,7 @@ class Simulation:
                                                     m.wall_density_term, 1.0])
         self.walls_solved = m.wall_pressure == "solved"
         self.free_slip = m.wall_slip == "free"
+        self.ghost_surface = m.free_surface == "ghost"
         self.shifting = m.shifting > 0
         self.diffusion = DIFFUSION[m.shifting_form]
         self.c0 = concentration_norm(self.l0, self.lc.re_n)
@@ -359,7 +360,8 @@ class Simulation:
         nd, fabs = op.density_asymmetry(loc.x, loc.sp, loc.si, lc.re_n, lc.n0, loc.n_own)
         surf_own = op.surface_flags(nd, fabs, loc.is_ppe, lc.n0, lc.f0, mp.surface_n_low,
                                     mp.surface_n_high, mp.surface_asymmetry)
-        solved = self._with_halo(solved=loc.is_ppe & ~surf_own)["solved"]
+        free = loc.is_ppe & ~surf_own if not self.ghost_surface else loc.is_ppe
+        solved = self._with_halo(solved=free)["solved"]
         return nd, surf_own, solved
 
     def _assemble(self, loc: Local, nd: np.ndarray, solved: np.ndarray) -> np.ndarray:
@@ -384,9 +386,15 @@ class Simulation:
         ip, cols, vals, div = op.ppe_rows(loc.x, u_div, loc.grow, solved, loc.indptr,
                                           loc.indices, lc.re_lap,
                                           lc.m0_lap if kernel_lap else lc.n0_lap, n_own,
-                                          diag_extra, lc.n0_lap, kernel_lap)
+                                          diag_extra, lc.n0_lap, kernel_lap,
+                                          self._ghost_full(kernel_lap))
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
-        src = self.source(div, nd, lc.n0, self.gamma_of_kind[loc.kind[:n_own]], self.rho, dt)
+        gamma = self.gamma_of_kind[loc.kind[:n_own]]
+        if self.ghost_surface:      # no density term where the support is cut by the surface
+            gamma = gamma * np.clip((nd / lc.n0 - mp.surface_n_low)
+                                    / max(mp.surface_n_high - mp.surface_n_low, 1e-9),
+                                    0.0, 1.0)
+        src = self.source(div, nd, lc.n0, gamma, self.rho, dt)
         scale = -n_lap * lam / 4.0
         rhs_all = np.where(solved[:n_own], scale * src, 0.0)
         self.ppe.set_operator(loc.n_rows, ip, cols, vals, loc.first_row)
@@ -396,6 +404,17 @@ class Simulation:
         loc.indptr, loc.indices = op.rows_of(loc.indptr, loc.indices,
                                              _WALL_OF[self.parts["kind"]] >= 0)
         return rhs_all[loc.is_ppe]
+
+    def _ghost_full(self, kernel_lap: bool) -> float:
+        """Lattice sum of the PPE's pair weight over a full support with [mps] free_surface =
+        "ghost" (0 otherwise: no ghost neighbours)."""
+        if not self.ghost_surface:
+            return 0.0
+        if not kernel_lap:
+            return self.lc.n0_lap
+        from .kernel import lattice_offsets, weight_derivative
+        r = np.linalg.norm(lattice_offsets(self.l0, self.lc.re_lap), axis=1)
+        return float((-weight_derivative(r, self.lc.re_lap) / r).sum())
 
     def _correct(self, loc: Local, p_rows: np.ndarray, us: np.ndarray, xs: np.ndarray,
                  surf_own: np.ndarray) -> None:

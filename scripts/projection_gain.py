@@ -20,6 +20,12 @@ steps, it prints the mean and RMS of
 and the correlation of D(du) with -T row by row.  A projection that acts on what it is asked
 to remove has D(du) close to -T (ratio of RMS near 1, correlation near 1).  Not a test: it
 prints figures.  ``--mps gamma=0.0`` etc. change [mps] keys (values parsed as TOML).
+
+``--body-noise`` prints instead where along the body the step-to-step force noise comes from:
+per band of s / (V t) (distance from the apex over V t, at the middle step), the body wall
+particles' share of the mean Fy, their share of the variance of the force's first difference
+(sum over bands = 1: cov(dF_band, dF) / var(dF)) and the RMS step-to-step change of their
+pressure over rho V^2.
 """
 from __future__ import annotations
 
@@ -98,6 +104,47 @@ def measure(case, t_from: float, t_to: float) -> dict[str, np.ndarray]:
     return {k: np.array(v).mean(axis=0) for k, v in groups.items()}
 
 
+def body_noise(case, t_from: float, t_to: float) -> list[tuple]:
+    """Rows (s0, s1, particles, share of mean Fy, share of var(dFy), RMS dp / rho V^2) per
+    band of s / (V t) over the steps in [t_from, t_to], and the scatter RMS(dF) / (sqrt 2 F)."""
+    from mpi4py import MPI
+
+    from parmps.geometry import BODY
+    from parmps.solver import Simulation
+
+    sim = Simulation(case, MPI.COMM_SELF)
+    sim.initialise()
+    rec = []
+    while sim.t < t_to - 1e-12:
+        fy = sim.step().fy
+        if sim.t >= t_from:
+            P = sim.parts
+            b = (P["kind"] == BODY) & (P["an"][:, 1] != 0)
+            o = np.argsort(P["gid"][b])
+            rec.append((P["gid"][b][o], P["x"][b][o], P["p"][b][o], P["an"][b][o, 1], fy,
+                        sim.body_ref.copy(), sim.t))
+    sim.destroy()
+    assert all(np.array_equal(r[0], rec[0][0]) for r in rec), "body particles changed"
+    fy = np.array([r[4] for r in rec])
+    p = np.array([r[2] for r in rec])
+    part = -p * np.array([r[3] for r in rec])          # each particle's share of Fy (N/m)
+    mid = rec[len(rec) // 2]
+    v = float(np.hypot(*sim.body_vel)) or 1.0
+    s = np.hypot(*(mid[1] - mid[5]).T) / (v * mid[6])
+    dF, dpart = np.diff(fy), np.diff(part, axis=0)
+    share_var = (dpart * dF[:, None]).sum(axis=0) / (dF ** 2).sum()
+    rho_v2 = case.fluid.density * v ** 2
+    rows = []
+    edges = (0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 3.0, np.inf)
+    for a, b in zip(edges[:-1], edges[1:]):
+        m = (s >= a) & (s < b) & (part.mean(axis=0) != 0)
+        if m.any():
+            rows.append((a, b, int(m.sum()), part.mean(axis=0)[m].sum() / fy.mean(),
+                         share_var[m].sum(), np.sqrt((np.diff(p[:, m], axis=0) ** 2).mean())
+                         / rho_v2))
+    return rows, float(np.sqrt((dF ** 2).mean() / 2) / fy.mean())
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("case")
@@ -107,6 +154,8 @@ def main() -> None:
     ap.add_argument("--dt", type=float, default=0.0)
     ap.add_argument("--gravity", type=float, default=None)
     ap.add_argument("--mps", nargs="*", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--body-noise", action="store_true",
+                    help="where along the body the step-to-step force noise comes from")
     a = ap.parse_args()
     from parmps.config import load_case, replace_case
     case = load_case(a.case)
@@ -118,6 +167,14 @@ def main() -> None:
         case = replace_case(case, fluid={"gravity": a.gravity})
     if a.mps:
         case = replace_case(case, mps=tomllib.loads("\n".join(a.mps)))
+    if a.body_noise:
+        rows, scatter = body_noise(case, a.t_from, a.t_to)
+        print(f"{a.case}: steps {a.t_from:g}-{a.t_to:g} s; step-to-step scatter "
+              f"RMS(dF) / (sqrt 2 mean F) = {100 * scatter:.0f} %")
+        print("s/(Vt) band   particles  share of mean Fy  share of var(dFy)  RMS dp/(rho V^2)")
+        for r in rows:
+            print(f"{r[0]:4.2f}-{r[1]:4.2f}  {r[2]:9d}  {r[3]:16.2f}  {r[4]:17.2f}  {r[5]:16.2f}")
+        return
     res = measure(case, a.t_from, a.t_to)
     print(f"{a.case}: steps {a.t_from:g}-{a.t_to:g} s, per 1/s")
     print(f"{'rows':6s} " + " ".join(f"{k:>8s}" for k in FIELDS) + " | "
