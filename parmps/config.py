@@ -178,10 +178,11 @@ class MPS:
     free_surface: str = _f("dirichlet", choices=("dirichlet", "ghost"),
                            doc="free-surface condition: p = 0 on the flagged surface particles "
                                "(the Zhang-Wan test), or every fluid particle solved with the "
-                               "neighbours missing from its Laplacian's support taken at p = 0 "
-                               "and the density term faded out between surface_n_high and "
-                               "surface_n_low (continuous in the positions; the flags are "
-                               "kept for output and shifting)")
+                               "neighbours missing from its Laplacian's support taken as "
+                               "ghosts at p = 0, weighted so that a flat surface's p = 0 line "
+                               "lies l0 / 2 beyond its last row, and the density term faded "
+                               "out between surface_n_high and surface_n_low (continuous in "
+                               "the positions; the flags stay for output and shifting)")
     surface_n_low: float = _f(0.8, lo=0.0, hi=1.0,
                               doc="n* below this fraction of n0: free surface")
     surface_n_high: float = _f(0.97, lo=0.0, hi=1.0,

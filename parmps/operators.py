@@ -260,7 +260,7 @@ def screening_diagonal(rho: float, alpha: float, dt: float, n0_lap: float, lam: 
 
 @numba.njit(cache=True)
 def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, diag_surface,
-             kernel=False, ghost_full=0.0):
+             kernel=False, ghost_full=0.0, ghost_kappa=1.0):
     """CSR of the negated PPE operator for the owned PPE particles, global column numbers, and
     <div u>_i at the same radius for the solved rows (0 elsewhere), from the same pairs.
 
@@ -285,8 +285,9 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
 
     With ``ghost_full`` > 0 (the lattice sum of the pair weight over a full support) the
     neighbours missing from row i's support count as particles at p = 0: its diagonal grows by
-    max(0, ghost_full - sum_j c_ij) over every neighbour (walls and dummies fill the support),
-    a free-surface condition that varies continuously with the positions instead of a flag.
+    ghost_kappa max(0, ghost_full - sum_j c_ij) over every neighbour (walls and dummies fill
+    the support), a free-surface condition that varies continuously with the positions instead
+    of a flag (``parmps.freesurface``).
     """
     n_loc = 0
     for i in range(n_rows):
@@ -334,7 +335,7 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                     vals[pos] = -w
                     pos += 1
             if ghost_full > 0.0 and present < ghost_full:
-                diag += ghost_full - present
+                diag += ghost_kappa * (ghost_full - present)
             vals[start] = diag
             div[i] = 2.0 / n0 * sd
             for a in range(start + 1, pos):

@@ -36,6 +36,7 @@ from . import operators as op
 from .body import RigidBody, make_body
 from .config import Case, case_dir
 from .decomp import Decomposition
+from .freesurface import full_sum, ghost_weight
 from .geometry import BODY, FLUID, WALL, build_particles
 from .kernel import lattice_constants
 from .neighbors import cell_order, neighbor_lists, subset_lists
@@ -144,6 +145,11 @@ class Simulation:
         self.walls_solved = m.wall_pressure == "solved"
         self.free_slip = m.wall_slip == "free"
         self.ghost_surface = m.free_surface == "ghost"
+        # (full lattice sum of the PPE's pair weight, ghost weight kappa); (0, 1): no ghosts
+        self.ghost = (0.0, 1.0)
+        if self.ghost_surface:
+            self.ghost = (full_sum(m.re_laplacian, m.laplacian, self.l0),
+                          ghost_weight(m.re_laplacian, m.laplacian))
         self.shifting = m.shifting > 0
         self.diffusion = DIFFUSION[m.shifting_form]
         self.c0 = concentration_norm(self.l0, self.lc.re_n)
@@ -386,8 +392,7 @@ class Simulation:
         ip, cols, vals, div = op.ppe_rows(loc.x, u_div, loc.grow, solved, loc.indptr,
                                           loc.indices, lc.re_lap,
                                           lc.m0_lap if kernel_lap else lc.n0_lap, n_own,
-                                          diag_extra, lc.n0_lap, kernel_lap,
-                                          self._ghost_full(kernel_lap))
+                                          diag_extra, lc.n0_lap, kernel_lap, *self.ghost)
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         gamma = self.gamma_of_kind[loc.kind[:n_own]]
         if self.ghost_surface:      # no density term where the support is cut by the surface
@@ -404,17 +409,6 @@ class Simulation:
         loc.indptr, loc.indices = op.rows_of(loc.indptr, loc.indices,
                                              _WALL_OF[self.parts["kind"]] >= 0)
         return rhs_all[loc.is_ppe]
-
-    def _ghost_full(self, kernel_lap: bool) -> float:
-        """Lattice sum of the PPE's pair weight over a full support with [mps] free_surface =
-        "ghost" (0 otherwise: no ghost neighbours)."""
-        if not self.ghost_surface:
-            return 0.0
-        if not kernel_lap:
-            return self.lc.n0_lap
-        from .kernel import lattice_offsets, weight_derivative
-        r = np.linalg.norm(lattice_offsets(self.l0, self.lc.re_lap), axis=1)
-        return float((-weight_derivative(r, self.lc.re_lap) / r).sum())
 
     def _correct(self, loc: Local, p_rows: np.ndarray, us: np.ndarray, xs: np.ndarray,
                  surf_own: np.ndarray) -> None:

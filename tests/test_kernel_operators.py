@@ -245,27 +245,34 @@ def test_kernel_ppe_rows_divergence_is_the_kernel_divergence():
     np.testing.assert_allclose(div[solved], ref[solved], rtol=1e-12, atol=1e-9)
 
 
-@pytest.mark.parametrize("laplacian, re_lap, beyond", [("mps", 4.0, 1.5), ("kernel", 2.1, 1.2)])
-def test_ghost_free_surface_is_a_dirichlet_line_just_beyond_the_last_row(laplacian, re_lap,
-                                                                          beyond):
+@pytest.mark.parametrize("laplacian, re_lap", [("mps", 4.0), ("kernel", 2.1)])
+@pytest.mark.parametrize("calibrated", [False, True])
+def test_ghost_free_surface_puts_p_zero_half_a_spacing_beyond_the_last_row(laplacian, re_lap,
+                                                                           calibrated):
     """[mps] free_surface = "ghost": every row solved, the neighbours missing from its support
     taken at p = 0.  A strip of lattice 20 l0 thick with free upper and lower edges and a
     uniform source s = 1 solves lap p = s with p = 0 on two lines outside it:
-    p = -(y - y0)(y1 - y) / 2, a parabola through the rows; the lines lie beyond the outer
-    rows by less than ``beyond`` spacings (the ghosts sit where the lattice would be: 1.4 l0
-    with the MPS Laplacian at 4 l0, 1.1 l0 with the kernel one at 2.1 l0); every diagonal is the
-    full lattice sum."""
+    p = -(y - y0)(y1 - y) / 2, a parabola through the rows.  With ghost weight 1 the lines lie
+    where the row-reduced strip of ``freesurface.surface_offset`` says (with weight 1: 1.35 l0
+    beyond the outer rows with the MPS Laplacian at 4 l0, 1.07 l0 with the kernel one at
+    2.1 l0); the calibrated weight (``freesurface.ghost_weight``) puts them half a spacing
+    beyond on a thick strip, where the water ends.  The diagonal of
+    every row is kappa times the full lattice sum."""
     import scipy.sparse as sp
     from scipy.sparse.linalg import spsolve
 
-    from parmps.kernel import weight_derivative
+    from parmps.freesurface import EDGE_ROWS, SURFACE_OFFSET, full_sum, ghost_weight, surface_offset
 
     c = lattice_constants(L0, 2.1, re_lap)
     kernel = laplacian == "kernel"
-    r_l = np.linalg.norm(lattice_offsets(L0, c.re_lap), axis=1)
-    full = float((-weight_derivative(r_l, c.re_lap) / r_l).sum()) if kernel else c.n0_lap
-    norm = c.m0_lap if kernel else c.n0_lap * c.lam
+    full = full_sum(re_lap, laplacian, L0)
+    kappa = ghost_weight(re_lap, laplacian) if calibrated else 1.0
     m, nx = 20, 81
+    offset = surface_offset(kappa, re_lap, laplacian, m)       # the row-reduced strip
+    if calibrated:                     # thick strips: the calibration's target
+        assert surface_offset(kappa, re_lap, laplacian) == pytest.approx(SURFACE_OFFSET,
+                                                                         abs=1e-6)
+    norm = c.m0_lap if kernel else c.n0_lap * c.lam
     ii, jj = np.meshgrid(np.arange(nx), np.arange(m + 1), indexing="ij")
     x = np.stack([ii.ravel(), jj.ravel()], axis=1) * L0
     n = len(x)
@@ -274,14 +281,18 @@ def test_ghost_free_surface_is_a_dirichlet_line_just_beyond_the_last_row(laplaci
     ip, ind = neighbor_lists(x, n, c.re_lap + 0.5 * L0)
     rows, cols, vals, _ = op.ppe_rows(x, np.zeros_like(x), grow, solved, ip, ind, c.re_lap,
                                       c.m0_lap if kernel else c.n0_lap, n, 0.0, 1.0, kernel,
-                                      full)
+                                      full, kappa)
     a = sp.csr_matrix((vals, cols, rows), shape=(n, n))
-    np.testing.assert_allclose(a.diagonal()[solved], full, rtol=1e-12)
+    d = a.diagonal()[solved]
+    assert d.min() == pytest.approx(full, rel=1e-9)                  # interior rows
+    assert d.max() <= kappa * full * (1 + 1e-9)                      # edge rows
     p = spsolve(a.tocsc(), np.where(solved, -norm / 4.0, 0.0))
     col = ii.ravel() == nx // 2
     y, pc = x[col, 1], p[col]
-    quad = np.polyfit(y, pc, 2)
-    assert np.abs(np.polyval(quad, y) - pc).max() < 0.02 * np.abs(pc).max()
-    assert quad[0] == pytest.approx(0.5, rel=0.05)                   # p'' = s = 1
+    inner = slice(EDGE_ROWS, m + 1 - EDGE_ROWS)                     # past the edge layer
+    quad = np.polyfit(y[inner], pc[inner], 2)
+    assert np.abs(np.polyval(quad, y) - pc)[inner].max() < 1e-3 * np.abs(pc).max()
+    assert quad[0] == pytest.approx(0.5, rel=0.02)                   # p'' = s = 1
     y0, y1 = np.sort(np.roots(quad).real)
-    assert -beyond * L0 < y0 < 0.0 and m * L0 < y1 < (m + beyond) * L0
+    assert -y0 == pytest.approx(offset * L0, abs=0.02 * L0)
+    assert y1 - m * L0 == pytest.approx(offset * L0, abs=0.02 * L0)

@@ -1,5 +1,5 @@
 """The issue #14 candidates (particle shifting, ECS source, relaxation time; the Neumann,
-free-slip wall) give the same wedge on 2 ranks as serially: the shift reads halo positions,
+free-slip wall; the ghost free surface with the kernel Laplacian) give the same wedge on 2 ranks as serially: the shift reads halo positions,
 velocities and surface flags, the wall models halo pressures and velocities; a reused
 preconditioner maps rows across ranks after migration."""
 import numpy as np
@@ -39,8 +39,15 @@ wall_slip = "free"
 """
 
 
-@pytest.mark.parametrize("mps,reuse", [(MPS, 1), (WALLS, 1), ("", 4)],
-                         ids=["shifting+ecs", "neumann+slip", "amg_reuse"])
+GHOST = WALLS.replace("gamma = 0.0", "gamma = 0.02") + """free_surface = "ghost"
+laplacian = "kernel"
+re_laplacian = 2.1
+"""
+
+
+@pytest.mark.parametrize("mps,reuse", [(MPS, 1), (WALLS, 1), (GHOST, 1), ("", 4)],
+                         ids=["shifting+ecs", "neumann+slip", "ghost+kernel_laplacian",
+                              "amg_reuse"])
 def test_candidates_match_serial(mps, reuse):
     case = parse_case(small_wedge_toml(45.0, t_end=0.02, extra=mps).replace(
         "[output]", "[solver]\nrtol = 1e-12\nmax_it = 2000\n[output]"))
