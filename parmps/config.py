@@ -120,6 +120,11 @@ class MPS:
     re_density: float = _f(2.1, lo=1.5, hi=4.5, unit="l0",
                            doc="radius of number density, gradient, divergence, surface test")
     re_laplacian: float = _f(4.0, lo=1.5, hi=5.0, unit="l0", doc="radius of the Laplacian")
+    kernel: str = _f("paper", choices=("paper", "c1"),
+                     doc="weight function of every operator: the paper's W = re / (0.85 r + "
+                         "0.15 re) - 1, or that less its tangent at re, 0.85 (1 - r / re), so "
+                         "that W' also vanishes there (\"c1\": no jump in the kernel-derivative "
+                         "sums when a neighbour crosses re)")
     laplacian: str = _f("mps", choices=("mps", "kernel"),
                         doc="PPE operator: the MPS Laplacian with W weights (Koshizuka & Oka, "
                             "seed eq. 5) or the kernel Laplacian with |W'| / r weights, both "

@@ -29,27 +29,28 @@ SURFACE_OFFSET = 0.5
 EDGE_ROWS = 4
 
 
-def pair_weights(re: float, laplacian: str) -> tuple[np.ndarray, np.ndarray]:
+def pair_weights(re: float, laplacian: str, kc: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Lattice offsets (l0 = 1) within re and the PPE's pair weight c on each: W ("mps") or
-    |W'| / r ("kernel")."""
+    |W'| / r ("kernel"), for the kernel of tangent term kc."""
     o = lattice_offsets(1.0, re)
     r = np.linalg.norm(o, axis=1)
-    c = -weight_derivative(r, re) / r if laplacian == "kernel" else weight(r, re)
+    c = -weight_derivative(r, re, kc) / r if laplacian == "kernel" else weight(r, re, kc)
     return o, c
 
 
-def full_sum(re_over_l0: float, laplacian: str, l0: float) -> float:
+def full_sum(re_over_l0: float, laplacian: str, l0: float, kc: float = 0.0) -> float:
     """Lattice sum of the pair weight over a full support at spacing l0 (W is dimensionless,
     |W'| / r scales as 1 / l0^2)."""
-    c = pair_weights(re_over_l0, laplacian)[1].sum()
+    c = pair_weights(re_over_l0, laplacian, kc)[1].sum()
     return float(c / l0 ** 2) if laplacian == "kernel" else float(c)
 
 
-def surface_offset(kappa: float, re: float, laplacian: str, rows: int = 200) -> float:
+def surface_offset(kappa: float, re: float, laplacian: str, rows: int = 200,
+                   kc: float = 0.0) -> float:
     """Distance (l0) beyond the last row of a flat free surface at which the ghost condition
     with weight kappa puts p = 0, from a strip of ``rows`` + 1 lattice rows (thin strips read
     a few hundredths of l0 more: 0.53 at 20 rows where 200 give 0.50)."""
-    o, c = pair_weights(re, laplacian)
+    o, c = pair_weights(re, laplacian, kc)
     dy = np.rint(o[:, 1]).astype(int)
     a = np.zeros((rows + 1, rows + 1))
     for k in range(rows + 1):
@@ -68,10 +69,10 @@ def surface_offset(kappa: float, re: float, laplacian: str, rows: int = 200) -> 
 
 
 @lru_cache(maxsize=16)
-def ghost_weight(re_over_l0: float, laplacian: str) -> float:
+def ghost_weight(re_over_l0: float, laplacian: str, kc: float = 0.0) -> float:
     """kappa with surface_offset(kappa) = SURFACE_OFFSET, by bisection in log kappa."""
     lo, hi = 0.01, 1.0e4
-    f = lambda k: surface_offset(k, re_over_l0, laplacian) - SURFACE_OFFSET  # noqa: E731
+    f = lambda k: surface_offset(k, re_over_l0, laplacian, kc=kc) - SURFACE_OFFSET  # noqa: E731
     if f(lo) < 0 or f(hi) > 0:
         raise ValueError(f"no ghost weight puts the surface {SURFACE_OFFSET} l0 out for "
                          f"re = {re_over_l0} l0, laplacian {laplacian!r}")

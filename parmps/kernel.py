@@ -21,38 +21,46 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-
-@numba.njit(cache=True, inline="always")
-def w(r, re):
-    """W(r) = re/(0.85 r + 0.15 re) - 1 for r < re, else 0 (seed paper eq. 3)."""
-    return re / (0.85 * r + 0.15 * re) - 1.0 if r < re else 0.0
+#: kc of each [mps] kernel: the paper's W, or W less its tangent at re ("c1").
+KERNEL_TANGENT = {"paper": 0.0, "c1": 0.85}
 
 
 @numba.njit(cache=True, inline="always")
-def dw(r, re):
-    """-dW/dr = 0.85 re / (0.85 r + 0.15 re)^2 for r < re, else 0 (positive inside re)."""
+def w(r, re, kc=0.0):
+    """W(r) = re/(0.85 r + 0.15 re) - 1 - kc (1 - r / re) for r < re, else 0.
+
+    kc = 0: the seed paper's eq. 3, whose derivative jumps from -0.85 / re to 0 at re;
+    kc = 0.85 ([mps] kernel = "c1"): that less its tangent at re, so W and W' both vanish
+    there and a neighbour crossing re changes no kernel-derivative sum abruptly."""
+    return re / (0.85 * r + 0.15 * re) - 1.0 - kc * (1.0 - r / re) if r < re else 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def dw(r, re, kc=0.0):
+    """-dW/dr = 0.85 re / (0.85 r + 0.15 re)^2 - kc / re for r < re, else 0 (positive
+    inside re)."""
     q = 0.85 * r + 0.15 * re
-    return 0.85 * re / (q * q) if r < re else 0.0
+    return 0.85 * re / (q * q) - kc / re if r < re else 0.0
 
 
 @numba.njit(cache=True)
-def _map(r, re, derivative):
+def _map(r, re, derivative, kc):
     out = np.empty_like(r)
     for i in range(r.shape[0]):
-        out[i] = -dw(r[i], re) if derivative else w(r[i], re)
+        out[i] = -dw(r[i], re, kc) if derivative else w(r[i], re, kc)
     return out
 
 
-def weight(r: np.ndarray | float, re: float) -> np.ndarray:
+def weight(r: np.ndarray | float, re: float, kc: float = 0.0) -> np.ndarray:
     """W(r) of ``w`` on an array (any shape)."""
     r = np.asarray(r, dtype=float)
-    return _map(r.ravel(), float(re), False).reshape(r.shape)
+    return _map(r.ravel(), float(re), False, float(kc)).reshape(r.shape)
 
 
-def weight_derivative(r: np.ndarray | float, re: float) -> np.ndarray:
-    """dW/dr = -0.85 re / (0.85 r + 0.15 re)^2 for r < re, else 0, on an array."""
+def weight_derivative(r: np.ndarray | float, re: float, kc: float = 0.0) -> np.ndarray:
+    """dW/dr of ``dw`` (negative inside re, 0 outside) on an array."""
     r = np.asarray(r, dtype=float)
-    return _map(r.ravel(), float(re), True).reshape(r.shape)
+    return _map(r.ravel(), float(re), True, float(kc)).reshape(r.shape)
 
 
 def lattice_offsets(l0: float, re: float, dim: int = 2) -> np.ndarray:
@@ -78,18 +86,20 @@ class LatticeConstants:
     m0: float          # -sum W'(r) r with re_n: normalises the kernel-derivative operators
     m0_lap: float      # the same with re_lap (the kernel Laplacian, [mps] laplacian)
     dim: int = 2
+    kc: float = 0.0    # the kernel's tangent term (KERNEL_TANGENT): every operator's kc
 
 
 def lattice_constants(l0: float, re_n_over_l0: float = 2.1, re_lap_over_l0: float = 4.0,
-                      dim: int = 2) -> LatticeConstants:
-    """Direct lattice sums for n0, n0_lap, lambda and the surface-particle |F|0."""
+                      dim: int = 2, kc: float = 0.0) -> LatticeConstants:
+    """Direct lattice sums for n0, n0_lap, lambda and the surface-particle |F|0 with the
+    kernel of tangent term kc."""
     re_n, re_lap = re_n_over_l0 * l0, re_lap_over_l0 * l0
     off_n = lattice_offsets(l0, re_n, dim)
     off_l = lattice_offsets(l0, re_lap, dim)
     r_n = np.linalg.norm(off_n, axis=1)
     r_l = np.linalg.norm(off_l, axis=1)
-    w_n = weight(r_n, re_n)
-    w_l = weight(r_l, re_lap)
+    w_n = weight(r_n, re_n, kc)
+    w_l = weight(r_l, re_lap, kc)
     n0 = float(w_n.sum())
     n0_lap = float(w_l.sum())
     lam = float((w_l * r_l**2).sum() / w_l.sum())
@@ -98,6 +108,6 @@ def lattice_constants(l0: float, re_n_over_l0: float = 2.1, re_lap_over_l0: floa
     rij = off_n[below]                       # r_j - r_i
     f_vec = (dim / n0) * ((-rij) / r_n[below, None] * w_n[below, None]).sum(axis=0)
     f0 = float(np.linalg.norm(f_vec))
-    m0 = float((-weight_derivative(r_n, re_n) * r_n).sum())
-    m0_lap = float((-weight_derivative(r_l, re_lap) * r_l).sum())
-    return LatticeConstants(l0, re_n, re_lap, n0, n0_lap, lam, f0, m0, m0_lap, dim)
+    m0 = float((-weight_derivative(r_n, re_n, kc) * r_n).sum())
+    m0_lap = float((-weight_derivative(r_l, re_lap, kc) * r_l).sum())
+    return LatticeConstants(l0, re_n, re_lap, n0, n0_lap, lam, f0, m0, m0_lap, dim, kc)

@@ -24,7 +24,7 @@ def _offset(x, i, j):
 
 
 @numba.njit(cache=True)
-def density_asymmetry(x, indptr, indices, re, n0, n_rows):
+def density_asymmetry(x, indptr, indices, re, n0, n_rows, kc=0.0):
     """Number density and free-surface asymmetry in one pass over the same pairs:
 
         n_i = sum_{j != i} W(r_ij)                              (Koshizuka & Oka 1996)
@@ -40,7 +40,7 @@ def density_asymmetry(x, indptr, indices, re, n0, n_rows):
             j = indices[k]
             dx, dy = _offset(x, i, j)
             r = np.hypot(dx, dy)
-            w = _w(r, re)
+            w = _w(r, re, kc)
             s += w
             if w > 0.0 and r > 0.0:       # F sums r_i - r_j: the opposite of the offset
                 fx -= dx / r * w
@@ -51,13 +51,13 @@ def density_asymmetry(x, indptr, indices, re, n0, n_rows):
 
 
 @numba.njit(cache=True)
-def number_density(x, indptr, indices, re, n_rows):
+def number_density(x, indptr, indices, re, n_rows, kc=0.0):
     """n_i = sum_{j != i} W(|r_j - r_i|) (eq. 3 summed; Koshizuka & Oka 1996)."""
-    return density_asymmetry(x, indptr, indices, re, 1.0, n_rows)[0]
+    return density_asymmetry(x, indptr, indices, re, 1.0, n_rows, kc)[0]
 
 
 @numba.njit(cache=True)
-def laplacian(x, f, indptr, indices, re, n0, lam, n_rows):
+def laplacian(x, f, indptr, indices, re, n0, lam, n_rows, kc=0.0):
     """<lap f>_i = 2D / (n0 lam) sum_j (f_j - f_i) W(r_ij)  (eq. 5), f of shape (N, m)."""
     m = f.shape[1]
     out = np.zeros((n_rows, m))
@@ -69,7 +69,7 @@ def laplacian(x, f, indptr, indices, re, n0, lam, n_rows):
             dx, dy = _offset(x, i, j)
             r2 = dx * dx + dy * dy
             if r2 < re2:
-                w = _w(np.sqrt(r2), re)
+                w = _w(np.sqrt(r2), re, kc)
                 for a in range(m):
                     out[i, a] += (f[j, a] - f[i, a]) * w
         for a in range(m):
@@ -78,22 +78,22 @@ def laplacian(x, f, indptr, indices, re, n0, lam, n_rows):
 
 
 @numba.njit(cache=True)
-def divergence(x, u, indptr, indices, re, n0, n_rows):
+def divergence(x, u, indptr, indices, re, n0, n_rows, kc=0.0):
     """<div u>_i = D / n0 sum_j (u_j - u_i) . r_ij / |r_ij|^2 W(r_ij), r_ij = r_j - r_i."""
-    return _divergence_weighted(x, u, indptr, indices, re, n0, n_rows, False)
+    return _divergence_weighted(x, u, indptr, indices, re, n0, n_rows, False, kc)
 
 
 @numba.njit(cache=True)
-def divergence_kernel(x, u, indptr, indices, re, m0, n_rows):
+def divergence_kernel(x, u, indptr, indices, re, m0, n_rows, kc=0.0):
     """<div u>_i = (D / m0) sum_j |W'(r_ij)| (u_j - u_i) . r_ij / |r_ij|,  m0 = sum |W'(r)| r on
     the lattice: exact for linear u there, and -(m0 / D n0) times it is Dn_i/Dt, the rate of
     change of the number density (Khayyer & Gotoh 2009's source), so a field with zero
     divergence leaves n* = n to first order."""
-    return _divergence_weighted(x, u, indptr, indices, re, m0, n_rows, True)
+    return _divergence_weighted(x, u, indptr, indices, re, m0, n_rows, True, kc)
 
 
 @numba.njit(cache=True)
-def _divergence_weighted(x, u, indptr, indices, re, norm, n_rows, kernel):
+def _divergence_weighted(x, u, indptr, indices, re, norm, n_rows, kernel, kc=0.0):
     """D / norm sum_j (u_j - u_i) . r_ij c(r_ij); c = W / r^2 (``divergence``) or |W'| / r with
     ``kernel`` (``divergence_kernel``)."""
     out = np.zeros(n_rows)
@@ -106,10 +106,10 @@ def _divergence_weighted(x, u, indptr, indices, re, norm, n_rows, kernel):
             if kernel:
                 r = np.hypot(dx, dy)
                 if r < re and r > 0.0:
-                    s += _dw(r, re) * du / r
+                    s += _dw(r, re, kc) * du / r
             else:
                 r2 = dx * dx + dy * dy
-                w = _w(np.sqrt(r2), re)
+                w = _w(np.sqrt(r2), re, kc)
                 if w > 0.0:
                     s += du / r2 * w
         out[i] = 2.0 / norm * s
@@ -117,18 +117,18 @@ def _divergence_weighted(x, u, indptr, indices, re, norm, n_rows, kernel):
 
 
 @numba.njit(cache=True)
-def gradient_kernel(x, p, indptr, indices, re, m0, n_rows):
+def gradient_kernel(x, p, indptr, indices, re, m0, n_rows, kc=0.0):
     """<grad p>_i = (D / m0) sum_j |W'(r_ij)| (p_j - p^_i) r_ij / |r_ij|, p^_i the minimum of p
     over i and its neighbours within re (as in ``gradient_min``), m0 = sum |W'(r)| r on the
     lattice: exact for linear p there.  Its weights are those of ``divergence_kernel`` and of
     the number density's derivative, so the correction moves particles down the number-density
     gradient the PPE's density term measures: the pairing that keeps the mixed-source step
     from amplifying short waves (``parmps.stability``)."""
-    return _gradient(x, p, indptr, indices, re, m0, n_rows, True, _REF_MIN)
+    return _gradient(x, p, indptr, indices, re, m0, n_rows, True, _REF_MIN, kc)
 
 
 @numba.njit(cache=True, inline="always")
-def _moment_inverse(x, indptr, indices, re, i):
+def _moment_inverse(x, indptr, indices, re, i, kc=0.0):
     """(ok, a, b, c) with [[a, b], [b, c]] = M_i^-1, M_i = sum_j |W'(r_ij)| / r_ij r_ij (x) r_ij
     over the neighbours within re; ok is false where M_i is near singular (a one-sided support:
     free surface, spray)."""
@@ -140,7 +140,7 @@ def _moment_inverse(x, indptr, indices, re, i):
         dx, dy = _offset(x, i, j)
         r = np.hypot(dx, dy)
         if r < re and r > 0.0:
-            c = _dw(r, re) / r
+            c = _dw(r, re, kc) / r
             mxx += c * dx * dx
             mxy += c * dx * dy
             myy += c * dy * dy
@@ -151,7 +151,7 @@ def _moment_inverse(x, indptr, indices, re, i):
 
 
 @numba.njit(cache=True)
-def gradient_corrected(x, p, indptr, indices, re, m0, n_rows):
+def gradient_corrected(x, p, indptr, indices, re, m0, n_rows, kc=0.0):
     """<grad p>_i = M_i^-1 sum_j |W'| / r (p_j - p^_i) r_ij, p^_i the local minimum (as in
     ``gradient_kernel``), M_i as in ``_moment_inverse``: the kernel gradient renormalised
     (Randles & Libersky 1996; the corrective matrix of Khayyer & Gotoh 2011 with their p^_i).
@@ -160,9 +160,9 @@ def gradient_corrected(x, p, indptr, indices, re, m0, n_rows):
     surface, where the uncorrected sum over the half support reads half of grad p (so a
     surface particle of a hydrostatic column falls at g / 2).  ``gradient_kernel`` where M_i
     is near singular."""
-    g = _gradient(x, p, indptr, indices, re, 2.0, n_rows, True, _REF_MIN)
+    g = _gradient(x, p, indptr, indices, re, 2.0, n_rows, True, _REF_MIN, kc)
     for i in range(n_rows):
-        ok, a, b, c = _moment_inverse(x, indptr, indices, re, i)
+        ok, a, b, c = _moment_inverse(x, indptr, indices, re, i, kc)
         if not ok:
             a, b, c = 2.0 / m0, 0.0, 2.0 / m0
         gx, gy = g[i, 0], g[i, 1]
@@ -172,27 +172,27 @@ def gradient_corrected(x, p, indptr, indices, re, m0, n_rows):
 
 
 @numba.njit(cache=True)
-def gradient_sym(x, p, indptr, indices, re, n0, n_rows):
+def gradient_sym(x, p, indptr, indices, re, n0, n_rows, kc=0.0):
     """<grad p>_i = D / n0 sum_j (p_j + p_i) r_ij / |r_ij|^2 W(r_ij)  (eq. 4).
 
     The (p_i + p_j) form is always repulsive, which keeps particles apart (Zhang & Wan).
     """
-    return _gradient(x, p, indptr, indices, re, n0, n_rows, False, _REF_MINUS_SELF)
+    return _gradient(x, p, indptr, indices, re, n0, n_rows, False, _REF_MINUS_SELF, kc)
 
 
 @numba.njit(cache=True)
-def gradient_linear(x, f, indptr, indices, re, n0, n_rows):
+def gradient_linear(x, f, indptr, indices, re, n0, n_rows, kc=0.0):
     """<grad f>_i = D / n0 sum_j (f_j - f_i) r_ij / |r_ij|^2 W(r_ij) (Koshizuka & Oka 1996).
 
     Not used in the time step; it is the consistency check of the gradient model in the tests.
     """
-    return _gradient(x, f, indptr, indices, re, n0, n_rows, False, _REF_SELF)
+    return _gradient(x, f, indptr, indices, re, n0, n_rows, False, _REF_SELF, kc)
 
 
 @numba.njit(cache=True)
-def asymmetry(x, indptr, indices, re, n0, n_rows):
+def asymmetry(x, indptr, indices, re, n0, n_rows, kc=0.0):
     """|<F>_i| with <F>_i = D / n0 sum_j (r_i - r_j) / |r_i - r_j| W(r_ij)  (eq. 8, Zhang & Wan)."""
-    return density_asymmetry(x, indptr, indices, re, n0, n_rows)[1]
+    return density_asymmetry(x, indptr, indices, re, n0, n_rows, kc)[1]
 
 
 @numba.njit(cache=True)
@@ -260,7 +260,7 @@ def screening_diagonal(rho: float, alpha: float, dt: float, n0_lap: float, lam: 
 
 @numba.njit(cache=True)
 def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, diag_surface,
-             kernel=False, ghost_full=0.0, ghost_kappa=1.0):
+             kernel=False, ghost_full=0.0, ghost_kappa=1.0, kc=0.0):
     """CSR of the negated PPE operator for the owned PPE particles, global column numbers, and
     <div u>_i at the same radius for the solved rows (0 elsewhere), from the same pairs.
 
@@ -321,10 +321,10 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                     continue
                 if kernel:              # |W'| / r for both: the kernel Laplacian
                     dist = np.sqrt(r2)
-                    w = _dw(dist, re) / dist
+                    w = _dw(dist, re, kc) / dist
                     sd += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) * w
                 else:
-                    w = _w(np.sqrt(r2), re)
+                    w = _w(np.sqrt(r2), re, kc)
                     sd += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) / r2 * w
                 present += w
                 if grow[j] < 0:
@@ -403,7 +403,7 @@ def rows_of(indptr, indices, keep):
 
 
 @numba.njit(cache=True)
-def wall_pressure(x, p, kind, fluid, walls, indptr, indices, re, gx, gy, n_rows):
+def wall_pressure(x, p, kind, fluid, walls, indptr, indices, re, gx, gy, n_rows, kc=0.0):
     """Pressure of wall particles (kind in ``walls``) kept out of the PPE, from the fluid
     around them (Adami, Hu & Adams 2012, eq. 27, body acceleration 0):
 
@@ -423,7 +423,7 @@ def wall_pressure(x, p, kind, fluid, walls, indptr, indices, re, gx, gy, n_rows)
             if kind[j] != fluid:
                 continue
             dx, dy = _offset(x, i, j)
-            w = _w(np.hypot(dx, dy), re)
+            w = _w(np.hypot(dx, dy), re, kc)
             if w > 0.0:
                 sw += w
                 sp += w * (p[j] - gx * dx - gy * dy)
@@ -432,7 +432,7 @@ def wall_pressure(x, p, kind, fluid, walls, indptr, indices, re, gx, gy, n_rows)
 
 
 @numba.njit(cache=True)
-def slip_velocity(x, u, kind, fluid, indptr, indices, re, n_rows):
+def slip_velocity(x, u, kind, fluid, indptr, indices, re, n_rows, kc=0.0):
     """Boundary velocity as the PPE source's divergence sees it: a free-slip wall.
 
     For a wall, body or dummy particle i (kind != fluid), with n_i the unit normal away from
@@ -458,7 +458,7 @@ def slip_velocity(x, u, kind, fluid, indptr, indices, re, n_rows):
         for k in range(indptr[i], indptr[i + 1]):
             j = indices[k]
             dx, dy = _offset(x, i, j)
-            w = _w(np.hypot(dx, dy), re)
+            w = _w(np.hypot(dx, dy), re, kc)
             if w <= 0.0:
                 continue
             if kind[j] == fluid:
@@ -482,7 +482,7 @@ def slip_velocity(x, u, kind, fluid, indptr, indices, re, n_rows):
 
 
 @numba.njit(cache=True)
-def dummy_pressure(x, p, kind, wall_of, indptr, indices, re, rho_g, n_rows):
+def dummy_pressure(x, p, kind, wall_of, indptr, indices, re, rho_g, n_rows, kc=0.0):
     """Pressure of dummy particles, extrapolated from the wall particles of their own boundary:
 
         p_d = max(0, sum_w W_dw (p_w + rho g (y_w - y_d)) / sum_w W_dw),
@@ -504,7 +504,7 @@ def dummy_pressure(x, p, kind, wall_of, indptr, indices, re, rho_g, n_rows):
             j = indices[k]
             if kind[j] != wk:
                 continue
-            w = _w(np.hypot(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1]), re)
+            w = _w(np.hypot(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1]), re, kc)
             if w > 0.0:
                 sw += w
                 sp += w * (p[j] + rho_g * (x[j, 1] - x[i, 1]))
@@ -513,10 +513,10 @@ def dummy_pressure(x, p, kind, wall_of, indptr, indices, re, rho_g, n_rows):
 
 
 @numba.njit(cache=True)
-def gradient_min(x, p, indptr, indices, re, n0, n_rows):
+def gradient_min(x, p, indptr, indices, re, n0, n_rows, kc=0.0):
     """<grad p>_i = D / n0 sum_j (p_j - p^_i) r_ij / |r_ij|^2 W(r_ij), p^_i = min of p over i's
     neighbours within re (and p_i) (Koshizuka & Oka 1996): repulsive, consistent for linear p."""
-    return _gradient(x, p, indptr, indices, re, n0, n_rows, False, _REF_MIN)
+    return _gradient(x, p, indptr, indices, re, n0, n_rows, False, _REF_MIN, kc)
 
 
 # What the gradients subtract from p_j: the neighbourhood minimum, p_i, or -p_i.
@@ -526,7 +526,7 @@ _CORRECTION_DET = 0.05
 
 
 @numba.njit(cache=True)
-def _gradient(x, p, indptr, indices, re, norm, n_rows, kernel, ref):
+def _gradient(x, p, indptr, indices, re, norm, n_rows, kernel, ref, kc=0.0):
     """D / norm sum_j (p_j - q_i) r_ij c(r_ij): c = W / r^2, or |W'| / r with ``kernel``;
     q_i = the minimum of p over i and its neighbours within re (_REF_MIN), p_i (_REF_SELF) or
     -p_i (_REF_MINUS_SELF, the (p_i + p_j) form)."""
@@ -551,11 +551,11 @@ def _gradient(x, p, indptr, indices, re, norm, n_rows, kernel, ref):
             if kernel:
                 r = np.sqrt(r2)
                 if r < re and r > 0.0:
-                    c = (p[j] - q) * _dw(r, re) / r
+                    c = (p[j] - q) * _dw(r, re, kc) / r
                     gx += c * dx
                     gy += c * dy
             else:
-                w = _w(np.sqrt(r2), re)
+                w = _w(np.sqrt(r2), re, kc)
                 if w > 0.0:
                     c = (p[j] - q) / r2 * w
                     gx += c * dx

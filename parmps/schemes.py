@@ -80,7 +80,7 @@ def _on_short_list(loop: Callable, norm: str) -> Callable:
     """Adapt a pair loop loop(x, f, indptr, indices, re, norm, n_rows) to the registries' call:
     the short list at re_n, normalised by the lattice constant ``norm`` ("n0" or "m0")."""
     def fn(x, f, sp, si, lc, n_rows, *_):
-        return loop(x, f, sp, si, lc.re_n, getattr(lc, norm), n_rows)
+        return loop(x, f, sp, si, lc.re_n, getattr(lc, norm), n_rows, lc.kc)
     fn.__doc__ = loop.__doc__
     return fn
 

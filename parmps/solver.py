@@ -38,7 +38,7 @@ from .config import Case, case_dir
 from .decomp import Decomposition
 from .freesurface import full_sum, ghost_weight
 from .geometry import BODY, FLUID, WALL, build_particles
-from .kernel import lattice_constants
+from .kernel import KERNEL_TANGENT, lattice_constants
 from .neighbors import cell_order, neighbor_lists, subset_lists
 from .ppe import PressureSolver, SolveStats, log_event
 from .schemes import DIVERGENCES, GRADIENTS, SOURCES
@@ -126,7 +126,8 @@ class Simulation:
         self.case = case
         d, m = case.domain, case.mps
         self.l0 = d.spacing
-        self.lc = lattice_constants(self.l0, m.re_density, m.re_laplacian)
+        self.lc = lattice_constants(self.l0, m.re_density, m.re_laplacian,
+                                    kc=KERNEL_TANGENT[m.kernel])
         self.dt = case.time.dt
         self.rho = case.fluid.density
         self.g = np.array([0.0, -case.fluid.gravity])
@@ -148,8 +149,8 @@ class Simulation:
         # (full lattice sum of the PPE's pair weight, ghost weight kappa); (0, 1): no ghosts
         self.ghost = (0.0, 1.0)
         if self.ghost_surface:
-            self.ghost = (full_sum(m.re_laplacian, m.laplacian, self.l0),
-                          ghost_weight(m.re_laplacian, m.laplacian))
+            self.ghost = (full_sum(m.re_laplacian, m.laplacian, self.l0, self.lc.kc),
+                          ghost_weight(m.re_laplacian, m.laplacian, self.lc.kc))
         self.shifting = m.shifting > 0
         self.diffusion = DIFFUSION[m.shifting_form]
         self.c0 = concentration_norm(self.l0, self.lc.re_n)
@@ -335,7 +336,7 @@ class Simulation:
         fluid_own = P["kind"] == FLUID
         body_own = P["kind"] >= BODY
         lap_u = op.laplacian(loc.x, loc.u, loc.indptr, loc.indices, lc.re_lap, lc.n0_lap,
-                             lc.lam, n_own)
+                             lc.lam, n_own, lc.kc)
         us = P["u"].copy()
         us[fluid_own] += dt * (self.case.fluid.viscosity * lap_u[fluid_own] + self.g)
         us[body_own] = self.body_vel
@@ -363,7 +364,8 @@ class Simulation:
         """n* of the owned rows, their surface flags, and which rows (owned + halo) are solved
         (in the PPE and not on the surface)."""
         lc, mp = self.lc, self.case.mps
-        nd, fabs = op.density_asymmetry(loc.x, loc.sp, loc.si, lc.re_n, lc.n0, loc.n_own)
+        nd, fabs = op.density_asymmetry(loc.x, loc.sp, loc.si, lc.re_n, lc.n0, loc.n_own,
+                                        lc.kc)
         surf_own = op.surface_flags(nd, fabs, loc.is_ppe, lc.n0, lc.f0, mp.surface_n_low,
                                     mp.surface_n_high, mp.surface_asymmetry)
         free = loc.is_ppe & ~surf_own if not self.ghost_surface else loc.is_ppe
@@ -388,11 +390,13 @@ class Simulation:
         u_div = loc.u
         if self.free_slip:
             u_div = self._with_halo(u=op.slip_velocity(loc.x, loc.u, loc.kind, FLUID, loc.indptr,
-                                                       loc.indices, lc.re_lap, n_own))["u"]
+                                                       loc.indices, lc.re_lap, n_own,
+                                                       lc.kc))["u"]
         ip, cols, vals, div = op.ppe_rows(loc.x, u_div, loc.grow, solved, loc.indptr,
                                           loc.indices, lc.re_lap,
                                           lc.m0_lap if kernel_lap else lc.n0_lap, n_own,
-                                          diag_extra, lc.n0_lap, kernel_lap, *self.ghost)
+                                          diag_extra, lc.n0_lap, kernel_lap, *self.ghost,
+                                          lc.kc)
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         gamma = self.gamma_of_kind[loc.kind[:n_own]]
         if self.ghost_surface:      # no density term where the support is cut by the surface
@@ -421,10 +425,10 @@ class Simulation:
         if not self.walls_solved:
             rg = self.rho * self.g
             p_own = op.wall_pressure(loc.x, p, loc.kind, FLUID, _IS_WALL, loc.sp, loc.si,
-                                     lc.re_n, rg[0], rg[1], n_own)
+                                     lc.re_n, rg[0], rg[1], n_own, lc.kc)
             p = self._with_halo(p=p_own)["p"]
         p_own = op.dummy_pressure(loc.x, p, loc.kind, _WALL_OF, loc.indptr, loc.indices,
-                                  lc.re_lap, self.rho * self.case.fluid.gravity, n_own)
+                                  lc.re_lap, self.rho * self.case.fluid.gravity, n_own, lc.kc)
         p = self._with_halo(p=p_own)["p"]
         grad = self.gradient(loc.x, p, loc.sp, loc.si, lc, n_own)
         fluid_own = P["kind"] == FLUID

@@ -33,45 +33,48 @@ def _lattice(re: float, k: np.ndarray):
     return o, r, np.exp(1j * (o @ k)) - 1.0
 
 
-def _operator_symbol(scheme, k: np.ndarray, radii: dict[str, float]) -> np.ndarray:
+def _operator_symbol(scheme, k: np.ndarray, radii: dict[str, float],
+                     kc: float = 0.0) -> np.ndarray:
     """Symbol of a registered gradient or divergence: 2 / norm sum_j c(r_j) (e^{ik.r_j} - 1) r_j
     with c = W / r^2, norm = n0 ("mps") or c = |W'| / r, norm = m0 ("kernel").  The (p_i + p_j)
     and (p_j - p_min) gradients linearise to the same symbol about a uniform pressure."""
     re = radii[scheme.radius]
     o, r, e = _lattice(re, k)
     if scheme.weights == "kernel":
-        c, norm = -weight_derivative(r, re) / r, (-weight_derivative(r, re) * r).sum()
+        c, norm = -weight_derivative(r, re, kc) / r, (-weight_derivative(r, re, kc) * r).sum()
     else:
-        c, norm = weight(r, re) / r**2, weight(r, re).sum()
+        c, norm = weight(r, re, kc) / r**2, weight(r, re, kc).sum()
     return 2.0 / norm * ((c * e)[:, None] * o).sum(axis=0)
 
 
-def laplacian_symbol(k: np.ndarray, re_lap: float = 4.0, laplacian: str = "mps") -> complex:
+def laplacian_symbol(k: np.ndarray, re_lap: float = 4.0, laplacian: str = "mps",
+                     kc: float = 0.0) -> complex:
     """Symbol of the PPE operator ([mps] laplacian): 2D / (lam n0) sum_j W (e^{ik.r_j} - 1)
     ("mps", seed eq. 5) or 2D / m0 sum_j |W'| / r (e^{ik.r_j} - 1) ("kernel"); both -|k|^2
     for long waves."""
     o_l, r_l, e_l = _lattice(re_lap, k)
     if laplacian == "kernel":
-        dw = -weight_derivative(r_l, re_lap)
+        dw = -weight_derivative(r_l, re_lap, kc)
         return 4.0 / (dw * r_l).sum() * (dw / r_l * e_l).sum()
-    w_l = weight(r_l, re_lap)
+    w_l = weight(r_l, re_lap, kc)
     lam = (w_l * r_l**2).sum() / w_l.sum()
     return 4.0 / (lam * w_l.sum()) * (w_l * e_l).sum()
 
 
 def symbols(k: np.ndarray, gradient: str = "kernel", divergence: str = "kernel",
             re_n: float = 2.1, re_lap: float = 4.0,
-            laplacian: str = "mps") -> tuple[complex, np.ndarray, np.ndarray, np.ndarray]:
+            laplacian: str = "mps",
+            kc: float = 0.0) -> tuple[complex, np.ndarray, np.ndarray, np.ndarray]:
     """(L, G, D, N) at wavenumber k (per l0, shape (2,)) for the gradient and divergence
-    registered under these names in ``parmps.schemes`` and the PPE operator ``laplacian``;
-    radii in l0."""
+    registered under these names in ``parmps.schemes`` and the PPE operator ``laplacian``,
+    all with the kernel of tangent term kc ([mps] kernel); radii in l0."""
     radii = {"re_n": re_n, "re_lap": re_lap}
-    lap = laplacian_symbol(k, re_lap, laplacian)
+    lap = laplacian_symbol(k, re_lap, laplacian, kc)
     o, r, e = _lattice(re_n, k)
-    dw = -weight_derivative(r, re_n)
-    dens = -((dw / r * e)[:, None] * o).sum(axis=0) / weight(r, re_n).sum()
-    grad = _operator_symbol(GRADIENTS[gradient], k, radii)
-    div = _operator_symbol(DIVERGENCES[divergence], k, radii)
+    dw = -weight_derivative(r, re_n, kc)
+    dens = -((dw / r * e)[:, None] * o).sum(axis=0) / weight(r, re_n, kc).sum()
+    grad = _operator_symbol(GRADIENTS[gradient], k, radii, kc)
+    div = _operator_symbol(DIVERGENCES[divergence], k, radii, kc)
     return lap, grad, div, dens
 
 

@@ -296,3 +296,42 @@ def test_ghost_free_surface_puts_p_zero_half_a_spacing_beyond_the_last_row(lapla
     y0, y1 = np.sort(np.roots(quad).real)
     assert -y0 == pytest.approx(offset * L0, abs=0.02 * L0)
     assert y1 - m * L0 == pytest.approx(offset * L0, abs=0.02 * L0)
+
+
+def test_c1_kernel_and_its_derivative_vanish_at_re():
+    """[mps] kernel = "c1": W less its tangent at re; positive and decreasing inside re, W and
+    W' zero at re (the paper's W' is -0.85 / re there); kc = 0 is the paper's kernel."""
+    from parmps.kernel import KERNEL_TANGENT, weight_derivative
+    re, kc = 2.1 * L0, KERNEL_TANGENT["c1"]
+    r = np.linspace(0.0, re, 2001)[:-1]
+    w1, d1 = weight(r, re, kc), weight_derivative(r, re, kc)
+    assert np.all(w1 > 0) and np.all(d1 < 0)
+    near = re * (1 - 1e-9)
+    assert weight(near, re, kc) == pytest.approx(0.0, abs=1e-8)
+    assert weight_derivative(near, re, kc) == pytest.approx(0.0, abs=1e-6 / L0)
+    assert weight_derivative(near, re) == pytest.approx(-0.85 / re, rel=1e-6)
+    np.testing.assert_array_equal(weight(r, re, 0.0), weight(r, re))
+    np.testing.assert_allclose(weight(r, re) - w1, 0.85 * (1 - r / re), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("kernel", ["paper", "c1"])
+def test_kernel_divergence_across_re(kernel):
+    """Two particles, the neighbour moving away at 1 m/s: the kernel divergence of the first as
+    the neighbour crosses re jumps by (D / m0) 0.85 / re with the paper's kernel and not at all
+    with "c1"; both read div = 1 exactly for u = x on the lattice (m0 from the same kernel)."""
+    from parmps.kernel import KERNEL_TANGENT
+    kc = KERNEL_TANGENT[kernel]
+    c = lattice_constants(L0, kc=kc)
+    x = _lattice()
+    ip, ind = neighbor_lists(x, 1, c.re_lap)
+    u = np.stack([x[:, 0], np.zeros(len(x))], axis=1)
+    assert op.divergence_kernel(x, u, ip, ind, c.re_n, c.m0, 1, kc)[0] == pytest.approx(1.0,
+                                                                                        rel=1e-10)
+    jumps = []
+    for r in (c.re_n * (1 - 1e-9), c.re_n * (1 + 1e-9)):
+        xp = np.array([[0.0, 0.0], [r, 0.0]])
+        up = np.array([[0.0, 0.0], [1.0, 0.0]])
+        jumps.append(op.divergence_kernel(xp, up, np.array([0, 1]), np.array([1]), c.re_n, c.m0,
+                                          1, kc)[0])
+    expected = 2.0 / c.m0 * 0.85 / c.re_n if kernel == "paper" else 0.0
+    assert jumps[0] - jumps[1] == pytest.approx(expected, rel=1e-6, abs=1e-4)

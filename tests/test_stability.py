@@ -87,3 +87,13 @@ def test_kernel_laplacian_answers_short_waves_harder_and_keeps_the_kernel_pair_n
     for gamma in (0.0, 0.02, 0.2):
         amp, _ = max_amplification(gamma, 20, re_lap=2.1, laplacian="kernel")
         assert amp <= 1.0 + 1e-6
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.02, 0.2])
+def test_c1_kernel_keeps_the_kernel_pair_neutral(gamma):
+    """With [mps] kernel = "c1" the number density, the gradient and the divergence use the same
+    kernel, so the pairing that makes the kernel pair neutral holds (shifting W' alone by its
+    value at re, without W, grows short waves by about 1 % per step at gamma 0.02)."""
+    from parmps.kernel import KERNEL_TANGENT
+    amp, _ = max_amplification(gamma, 20, kc=KERNEL_TANGENT["c1"])
+    assert amp <= 1.0 + 1e-6

@@ -1,7 +1,8 @@
 """The issue #14 candidates (particle shifting, ECS source, relaxation time; the Neumann,
-free-slip wall; the ghost free surface with the kernel Laplacian) give the same wedge on 2 ranks as serially: the shift reads halo positions,
-velocities and surface flags, the wall models halo pressures and velocities; a reused
-preconditioner maps rows across ranks after migration."""
+free-slip wall; the ghost free surface with the kernel Laplacian) give the same wedge on 2
+ranks as serially: the shift reads halo positions, velocities and surface flags, the wall
+models halo pressures and velocities; a reused preconditioner maps rows across ranks after
+migration."""
 import numpy as np
 import pytest
 from mpi4py import MPI
