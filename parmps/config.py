@@ -152,6 +152,12 @@ class MPS:
                      doc="PPE source: the mixed one of Lee et al. 2011 (seed eq. 7), or that "
                          "plus the error-compensating terms of Khayyer & Gotoh 2011 (weights "
                          "grown by the instantaneous density error and divergence)")
+    density_stiffness_spacings: float = _f(0.0, lo=0.0, hi=100.0, unit="l0 / V_ref",
+                                           doc="if > 0, gamma = min(1, (dt / tau)^2) with tau "
+                                               "= this times l0 / V_ref (V_ref the wedge's "
+                                               "speed, else sqrt(g h)): the density term's "
+                                               "stiffness rho / tau^2 then does not change "
+                                               "with dt")
     density_relaxation_time: float = _f(0.0, lo=0.0, hi=1.0, unit="s",
                                         doc="if > 0, the density term's weight is gamma = "
                                             "min(1, dt / this) instead of [mps] gamma: the "
@@ -566,6 +572,10 @@ def check_geometry(c: Case) -> None:
     if n_steps > MAX_STEPS:
         raise CaseError(f"[time] t_end = {c.time.t_end:g} s: {n_steps:.3g} steps of dt = "
                         f"{c.time.dt:g} s, at most {MAX_STEPS:.0e}")
+    if c.mps.density_stiffness_spacings > 0 and not reference_speed(c) > 0:
+        raise CaseError(f"[mps] density_stiffness_spacings = "
+                        f"{c.mps.density_stiffness_spacings:g}: needs a reference speed > 0 "
+                        f"(the wedge's velocity, else gravity and water depth)")
     if c.mps.surface_n_low > c.mps.surface_n_high:
         raise CaseError(f"[mps] surface_n_low = {c.mps.surface_n_low:g}: must not exceed "
                         f"surface_n_high = {c.mps.surface_n_high:g}")

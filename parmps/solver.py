@@ -34,7 +34,7 @@ import numpy as np
 
 from . import operators as op
 from .body import RigidBody, make_body
-from .config import Case, case_dir
+from .config import Case, case_dir, reference_speed
 from .decomp import Decomposition
 from .freesurface import full_sum, ghost_weight
 from .geometry import BODY, FLUID, WALL, build_particles
@@ -140,6 +140,11 @@ class Simulation:
         self.source = SOURCES[m.source].fn
         tau = m.density_relaxation_time
         self.gamma = min(1.0, self.dt / tau) if tau > 0 else m.gamma
+        if m.density_stiffness_spacings > 0:
+            # gamma rho / dt^2 = rho / tau^2 with tau = k l0 / V_ref: the density term's
+            # stiffness no longer grows as 1 / dt^2, and it scales with the flow's speed
+            tau = m.density_stiffness_spacings * self.l0 / reference_speed(case)
+            self.gamma = min(1.0, (self.dt / tau) ** 2)
         # gamma per kind code: [mps] wall_density_term scales it on tank and body wall rows
         self.gamma_of_kind = self.gamma * np.array([1.0, m.wall_density_term, 1.0,
                                                     m.wall_density_term, 1.0])

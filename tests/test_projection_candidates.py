@@ -175,6 +175,16 @@ def test_density_relaxation_time_gives_a_dt_independent_decay_in_physical_time()
     assert fixed[2] == pytest.approx(4 * fixed[0], rel=0.1)    # a fixed gamma: per step
 
 
+def test_density_stiffness_does_not_change_with_dt():
+    """[mps] density_stiffness_spacings = k: gamma = (dt / tau)^2, tau = k l0 / V_ref (here
+    V_ref = sqrt(g h) of the 0.1 m water), so the density term's weight gamma rho / dt^2 is
+    rho (V_ref / k l0)^2 at every dt; a fixed gamma's grows as 1 / dt^2."""
+    k, l0, v_ref = 2.0, 0.01, np.sqrt(9.81 * 0.1)
+    for dt in (4e-4, 2e-4, 1e-4):
+        gamma = _gamma(dt, f"density_stiffness_spacings = {k}")[0]
+        assert gamma / dt ** 2 == pytest.approx((v_ref / (k * l0)) ** 2, rel=1e-12)
+
+
 def test_new_options_are_validated():
     from parmps.errors import CaseError
     with pytest.raises(CaseError, match="shifting_form"):
@@ -182,6 +192,9 @@ def test_new_options_are_validated():
     with pytest.raises(CaseError, match="source"):
         parse_case(CASE.format(dt=4e-4, mps='source = "nope"'))
     assert _gamma(4e-4, "shifting = 0.3")[1] is True
+    with pytest.raises(CaseError, match="density_stiffness_spacings"):     # no V_ref
+        parse_case(CASE.format(dt=4e-4, mps="density_stiffness_spacings = 1.0")
+                   + "[fluid]\ngravity = 0.0\n")
 
 
 def test_wall_density_term_scales_gamma_on_wall_rows_only():
