@@ -45,23 +45,29 @@ def full_sum(re_over_l0: float, laplacian: str, l0: float, kc: float = 0.0) -> f
     return float(c / l0 ** 2) if laplacian == "kernel" else float(c)
 
 
+@lru_cache(maxsize=16)
+def _strip(re: float, laplacian: str, rows: int, kc: float) -> tuple[np.ndarray, np.ndarray]:
+    """Row-reduced PPE matrix of a strip of rows + 1 lattice rows over the neighbours present,
+    and each row's missing weight (the ghosts' share of the diagonal before kappa)."""
+    o, c = pair_weights(re, laplacian, kc)
+    k = np.arange(rows + 1)[:, None]
+    j = k + np.rint(o[:, 1]).astype(int)[None, :]            # row of each neighbour
+    inside = (j >= 0) & (j <= rows)
+    w = np.broadcast_to(c, j.shape)
+    a = np.zeros((rows + 1, rows + 1))
+    np.add.at(a, (np.broadcast_to(k, j.shape)[inside], j[inside]), -w[inside])
+    a[np.diag_indices(rows + 1)] += np.where(inside, w, 0.0).sum(axis=1)
+    return a, np.where(inside, 0.0, w).sum(axis=1)
+
+
 def surface_offset(kappa: float, re: float, laplacian: str, rows: int = 200,
                    kc: float = 0.0) -> float:
     """Distance (l0) beyond the last row of a flat free surface at which the ghost condition
     with weight kappa puts p = 0, from a strip of ``rows`` + 1 lattice rows (thin strips read
     a few hundredths of l0 more: 0.53 at 20 rows where 200 give 0.50)."""
-    o, c = pair_weights(re, laplacian, kc)
-    dy = np.rint(o[:, 1]).astype(int)
-    a = np.zeros((rows + 1, rows + 1))
-    for k in range(rows + 1):
-        for d, ck in zip(dy, c):
-            if 0 <= k + d <= rows:
-                a[k, k] += ck
-                a[k, k + d] -= ck
-            else:
-                a[k, k] += kappa * ck
+    a, missing = _strip(re, laplacian, rows, kc)
     # rows hold sum c (p_i - p_j) = -(norm / 2D) lap p; only the parabola's roots matter
-    p = np.linalg.solve(a, -np.ones(rows + 1))
+    p = np.linalg.solve(a + np.diag(kappa * missing), -np.ones(rows + 1))
     y = np.arange(rows + 1, dtype=float)
     inner = slice(EDGE_ROWS, rows + 1 - EDGE_ROWS)     # the outer solution, past the edge layer
     y0 = np.sort(np.roots(np.polyfit(y[inner], p[inner], 2)).real)[0]

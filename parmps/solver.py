@@ -150,6 +150,10 @@ class Simulation:
                                                     m.wall_density_term, 1.0])
         self.walls_solved = m.wall_pressure == "solved"
         self.free_slip = m.wall_slip == "free"
+        self.kernel_lap = m.laplacian == "kernel"
+        # the PPE operator's normaliser: L = 2D / (n lam) sum_j c_ij (p_j - p_i), c = W or |W'|/r
+        lc = self.lc
+        self.lap_norm = (lc.m0_lap, 1.0) if self.kernel_lap else (lc.n0_lap, lc.lam)
         self.ghost_surface = m.free_surface == "ghost"
         # (full lattice sum of the PPE's pair weight, ghost weight kappa); (0, 1): no ghosts
         self.ghost = (0.0, 1.0)
@@ -388,9 +392,7 @@ class Simulation:
         [mps] wall_density_term on wall and body rows.
         """
         lc, mp, dt, n_own = self.lc, self.case.mps, self.dt, loc.n_own
-        kernel_lap = mp.laplacian == "kernel"
-        # the operator's normaliser: L = 2D / norm sum_j c_ij (p_j - p_i), c = W or |W'| / r
-        n_lap, lam = (lc.m0_lap, 1.0) if kernel_lap else (lc.n0_lap, lc.lam)
+        kernel_lap, (n_lap, lam) = self.kernel_lap, self.lap_norm
         diag_extra = op.screening_diagonal(self.rho, mp.compressibility, dt, n_lap, lam)
         u_div = loc.u
         if self.free_slip:
@@ -398,10 +400,8 @@ class Simulation:
                                                        loc.indices, lc.re_lap, n_own,
                                                        lc.kc))["u"]
         ip, cols, vals, div = op.ppe_rows(loc.x, u_div, loc.grow, solved, loc.indptr,
-                                          loc.indices, lc.re_lap,
-                                          lc.m0_lap if kernel_lap else lc.n0_lap, n_own,
-                                          diag_extra, lc.n0_lap, kernel_lap, *self.ghost,
-                                          lc.kc)
+                                          loc.indices, lc.re_lap, n_lap, n_own, diag_extra,
+                                          lc.n0_lap, kernel_lap, *self.ghost, lc.kc)
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         gamma = self.gamma_of_kind[loc.kind[:n_own]]
         if self.ghost_surface:      # no density term where the support is cut by the surface
