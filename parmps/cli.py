@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         args = _run_parser().parse_args(ours)
     except ArgError as exc:
         return _fail(f"{exc} (see --help)", rank)
-    from .config import case_warnings, load_case, replace_case
+    from .config import case_warnings, load_case, ppe_options, replace_case
 
     try:
         case = load_case(args.case)
@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     from .ppe import check_options, init_petsc, set_options
     from .runner import run_case
     init_petsc(petsc)
-    set_options(case.solver.petsc_options)
+    set_options(ppe_options(case))
     problem = check_options()        # every rank alone, same options: no collective yet
     if problem:
         return _fail(problem, rank)

@@ -168,12 +168,15 @@ class MPS:
                                       "particles (1: as for fluid; 0: divergence source only "
                                       "there, so a wall particle's number-density error does "
                                       "not set its pressure)")
-    wall_pressure: str = _f("solved", choices=("solved", "extrapolated"),
+    wall_pressure: str = _f("solved", choices=("solved", "extrapolated", "neumann"),
                             doc="tank and body wall particles: rows of the PPE with their own "
                                 "source (Koshizuka & Oka), or outside it, their pressure "
                                 "extrapolated from the fluid after the solve with the "
                                 "hydrostatic term (Adami et al. 2012: a Neumann wall; the wall "
-                                "velocity still enters the fluid's divergence)")
+                                "velocity still enters the fluid's divergence), or "
+                                "\"neumann\": that extrapolation (and the dummies') as rows of "
+                                "the PPE, so the fluid rows see the walls' pressure as the "
+                                "gradient does (free-slip divergence; FGMRES; parmps.neumann)")
     wall_slip: str = _f("none", choices=("none", "free"),
                         doc="wall velocity in the PPE source's divergence: the wall's own, or "
                             "its normal part with the fluid's tangential one (a free-slip "
@@ -600,6 +603,13 @@ def reference_speed(c: Case) -> float:
     if c.wedge is not None:
         return c.wedge.velocity
     return math.sqrt(c.fluid.gravity * max(b.y[1] - b.y[0] for b in c.water))
+
+
+def ppe_options(c: Case) -> dict:
+    """The PETSc options the case gives the PPE: [solver] petsc_options over the scheme's
+    needs (FGMRES for the non-symmetric matrix of Neumann walls, ``parmps.neumann``)."""
+    base = {"ksp_type": "fgmres"} if c.mps.wall_pressure == "neumann" else {}
+    return {**base, **c.solver.petsc_options}
 
 
 def case_warnings(c: Case) -> list[str]:

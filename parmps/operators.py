@@ -265,7 +265,9 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
     <div u>_i at the same radius for the solved rows (0 elsewhere), from the same pairs.
 
     ``grow[j]`` is the global PPE row of particle j (-1 outside the PPE: dummies), ``solved[j]``
-    is false for free-surface particles, whose p_j = 0 is known.  A solved row i reads
+    is false for free-surface particles, whose p_j = 0 is known, and 2 for an unknown whose row
+    is not a Laplacian (``parmps.neumann``: its row here is a placeholder diagonal, its column
+    is kept in the neighbours' rows).  A solved row i reads
     sum_j W_ij (p_i - p_j) + diag_extra p_i over PPE neighbours j, i.e. the MPS Laplacian
     (eq. 5) times -n0 lam / (2D): symmetric positive definite.  Surface rows read
     diag_surface p_i = 0.  Rows are the owned particles i < n_rows with grow[i] >= 0, in that
@@ -307,7 +309,7 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
         start = pos
         cols[pos] = grow[i]
         pos += 1
-        if not solved[i]:
+        if not solved[i] or solved[i] == 2:
             vals[start] = diag_surface
         else:
             diag = diag_extra
@@ -432,7 +434,7 @@ def wall_pressure(x, p, kind, fluid, walls, indptr, indices, re, gx, gy, n_rows,
 
 
 @numba.njit(cache=True)
-def slip_velocity(x, u, kind, fluid, indptr, indices, re, n_rows, kc=0.0):
+def slip_velocity(x, u, kind, fluid, indptr, indices, re, n_rows, kc=0.0, sx=0.0, sy=0.0):
     """Boundary velocity as the PPE source's divergence sees it: a free-slip wall.
 
     For a wall, body or dummy particle i (kind != fluid), with n_i the unit normal away from
@@ -445,6 +447,8 @@ def slip_velocity(x, u, kind, fluid, indptr, indices, re, n_rows, kc=0.0):
     particles' own tangential velocity relative to the fluid is slip, not compression: with it
     the discrete divergence next to a wall the fluid slides along oscillates with the wall
     particles' spacing, and the source turns that into pressure of order rho u_slip l0 / dt.
+    (sx, sy) = s adds (s . n_i) n_i: a normal velocity the divergence is not to count as
+    compression (``parmps.neumann``).
     Fluid rows, and boundary rows without fluid or without a normal, keep u."""
     out = u[:n_rows].copy()
     for i in range(n_rows):
@@ -475,7 +479,7 @@ def slip_velocity(x, u, kind, fluid, indptr, indices, re, n_rows, kc=0.0):
         ny /= nn
         tx = ux / sw - u[i, 0]
         ty = uy / sw - u[i, 1]
-        tn = tx * nx + ty * ny
+        tn = tx * nx + ty * ny - sx * nx - sy * ny
         out[i, 0] = u[i, 0] + tx - tn * nx
         out[i, 1] = u[i, 1] + ty - tn * ny
     return out

@@ -34,6 +34,8 @@ DEFAULT_OPTIONS = {
 }
 
 _initialised = False
+_command_line: set[str] = set()     # option names PETSc was started with: they win
+_ours: set[str] = set()             # option names set_options put there last
 
 
 def init_petsc(argv: list[str] | None = None) -> None:
@@ -43,21 +45,29 @@ def init_petsc(argv: list[str] | None = None) -> None:
         return
     import petsc4py
     petsc4py.init([sys.argv[0]] + list(argv or []))
+    from petsc4py import PETSc
+    _command_line.update(PETSc.Options().getAll())   # (hasName would count as a use)
     _initialised = True
 
 
 def set_options(options: dict | None = None) -> None:
     """Put DEFAULT_OPTIONS and the case's [solver] petsc_options into PETSc's options database
-    under PREFIX; an option already there (from the command line) wins."""
+    under PREFIX; an option given on the command line wins.  A later call (another case in the
+    same process) replaces what an earlier one put there."""
     init_petsc()
     from petsc4py import PETSc
 
     opts = PETSc.Options()
-    present = opts.getAll()                    # (hasName would count as a use of the option)
-    for key, val in {**DEFAULT_OPTIONS, **{k: str(v) for k, v in (options or {}).items()}
-                     }.items():
-        if PREFIX + key not in present:        # the command line wins
-            opts[PREFIX + key] = val
+    wanted = {PREFIX + k: v for k, v in {**DEFAULT_OPTIONS,
+                                         **{k: str(v) for k, v in (options or {}).items()}
+                                         }.items()}
+    for name in _ours - set(wanted):
+        opts.delValue(name)
+    _ours.clear()
+    for name, val in wanted.items():
+        if name not in _command_line:
+            opts[name] = val
+            _ours.add(name)
 
 
 def check_options() -> str | None:

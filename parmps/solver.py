@@ -11,7 +11,8 @@ phases of ``Simulation.step``:
  5. assemble + solve: mixed-source PPE (Lee et al. 2011, seed eq. 7) in PETSc, negative
     pressure clipped to 0; walls and the body are PPE rows, or ([mps] wall_pressure =
     "extrapolated") outside the PPE with their pressure extrapolated from the fluid after the
-    solve (a Neumann wall); [mps] wall_slip = "free" gives the source's divergence the walls'
+    solve (a Neumann wall), or ("neumann") with that extrapolation as rows of the PPE
+    (``parmps.neumann``); [mps] wall_slip = "free" gives the source's divergence the walls'
     normal velocity with the fluid's tangential one;
  6. correct: u' = -dt/rho <grad p>, u = u* + u', x = x* + dt u', with the gradient and the
     source's divergence chosen by name ([mps] gradient / divergence, ``parmps.schemes``; by
@@ -34,12 +35,13 @@ import numpy as np
 
 from . import operators as op
 from .body import RigidBody, make_body
-from .config import Case, case_dir, reference_speed
+from .config import Case, case_dir, ppe_options, reference_speed
 from .decomp import Decomposition
 from .freesurface import full_sum, ghost_weight
 from .geometry import BODY, FLUID, WALL, build_particles
 from .kernel import KERNEL_TANGENT, lattice_constants
 from .neighbors import cell_order, neighbor_lists, subset_lists
+from .neumann import EXTRAPOLATED, SOURCE_OF, extrapolation_rows, radius_of_kind, replace_rows
 from .ppe import PressureSolver, SolveStats, log_event
 from .schemes import DIVERGENCES, GRADIENTS, SOURCES
 from .sensors import gauge_points, partial_sums, readings
@@ -149,6 +151,11 @@ class Simulation:
         self.gamma_of_kind = self.gamma * np.array([1.0, m.wall_density_term, 1.0,
                                                     m.wall_density_term, 1.0])
         self.walls_solved = m.wall_pressure == "solved"
+        # walls and dummies as PPE unknowns with extrapolation rows (parmps.neumann)
+        self.neumann = m.wall_pressure == "neumann"
+        self.re_of_kind = radius_of_kind(self.lc.re_n, self.lc.re_lap)
+        # rho (g - a) per wall kind (the tank's a = 0; the body's set every step)
+        self.q_of_kind = np.tile(self.rho * self.g, (5, 1))
         self.free_slip = m.wall_slip == "free"
         self.kernel_lap = m.laplacian == "kernel"
         # the PPE operator's normaliser: L = 2D / (n lam) sum_j c_ij (p_j - p_i), c = W or |W'|/r
@@ -164,7 +171,7 @@ class Simulation:
         self.diffusion = DIFFUSION[m.shifting_form]
         self.c0 = concentration_norm(self.l0, self.lc.re_n)
         self.ppe = PressureSolver(comm, case.solver.rtol, case.solver.max_it,
-                                  case.solver.petsc_options, case.solver.amg_reuse)
+                                  ppe_options(case), case.solver.amg_reuse)
         self.clock = PhaseClock(log_event)
         self.step_no = 0
         self.t = 0.0
@@ -253,13 +260,19 @@ class Simulation:
         self._adopt(parts)
 
     def _ppe_weight(self, kind: np.ndarray) -> np.ndarray:
-        """1 for particles whose pressure is solved in the PPE, else 0 (the balance weight)."""
+        """1 for particles whose pressure is solved by a Laplacian row, else 0 (the balance
+        weight)."""
         return _ppe_weight(kind) if self.walls_solved else (kind == FLUID).astype(np.float64)
+
+    def _ppe_rows(self, kind: np.ndarray) -> np.ndarray:
+        """Which particles are PPE unknowns: every one with Neumann walls, else those with a
+        Laplacian row."""
+        return np.ones(len(kind), bool) if self.neumann else self._ppe_weight(kind) > 0
 
     def global_counts(self) -> dict[str, int]:
         k = self.parts["kind"]
         return {"particles": self.decomp.sum(len(k)),
-                "ppe": self.decomp.sum(int(self._ppe_weight(k).sum())),
+                "ppe": self.decomp.sum(int(self._ppe_rows(k).sum())),
                 "fluid": self.decomp.sum(int((k == FLUID).sum()))}
 
     # ---- one step ----
@@ -324,7 +337,7 @@ class Simulation:
         """Number the owned PPE rows globally and fetch the halo with them."""
         P, dec = self.parts, self.decomp
         n_own = len(P["gid"])
-        is_ppe = self._ppe_weight(P["kind"]).astype(bool)
+        is_ppe = self._ppe_rows(P["kind"])
         n_rows = int(is_ppe.sum())
         offset = dec.exscan(n_rows)
         grow_own = np.full(n_own, -1, np.int64)
@@ -375,9 +388,14 @@ class Simulation:
         lc, mp = self.lc, self.case.mps
         nd, fabs = op.density_asymmetry(loc.x, loc.sp, loc.si, lc.re_n, lc.n0, loc.n_own,
                                         lc.kc)
-        surf_own = op.surface_flags(nd, fabs, loc.is_ppe, lc.n0, lc.f0, mp.surface_n_low,
+        lap_rows = loc.is_ppe
+        if self.neumann:
+            lap_rows = loc.is_ppe & (SOURCE_OF[loc.kind[:loc.n_own]] < 0)
+        surf_own = op.surface_flags(nd, fabs, lap_rows, lc.n0, lc.f0, mp.surface_n_low,
                                     mp.surface_n_high, mp.surface_asymmetry)
-        free = loc.is_ppe & ~surf_own if not self.ghost_surface else loc.is_ppe
+        free = (lap_rows & ~surf_own if not self.ghost_surface else lap_rows).astype(np.int8)
+        if self.neumann:
+            free[loc.is_ppe & ~lap_rows] = EXTRAPOLATED
         solved = self._with_halo(solved=free)["solved"]
         return nd, surf_own, solved
 
@@ -395,7 +413,12 @@ class Simulation:
         kernel_lap, (n_lap, lam) = self.kernel_lap, self.lap_norm
         diag_extra = op.screening_diagonal(self.rho, mp.compressibility, dt, n_lap, lam)
         u_div = loc.u
-        if self.free_slip:
+        if self.neumann:            # the walls' velocity enters through q (parmps.neumann)
+            gdt = dt * self.g       # the normal velocity the walls' q already accounts for
+            u_div = self._with_halo(u=op.slip_velocity(loc.x, loc.u, loc.kind, FLUID,
+                                                       loc.indptr, loc.indices, lc.re_lap,
+                                                       n_own, lc.kc, gdt[0], gdt[1]))["u"]
+        elif self.free_slip:
             u_div = self._with_halo(u=op.slip_velocity(loc.x, loc.u, loc.kind, FLUID, loc.indptr,
                                                        loc.indices, lc.re_lap, n_own,
                                                        lc.kc))["u"]
@@ -410,7 +433,15 @@ class Simulation:
                                     0.0, 1.0)
         src = self.source(div, nd, lc.n0, gamma, self.rho, dt)
         scale = -n_lap * lam / 4.0
-        rhs_all = np.where(solved[:n_own], scale * src, 0.0)
+        rhs_all = np.where(solved[:n_own] == 1, scale * src, 0.0)
+        if self.neumann:            # the body's wall condition with its last acceleration
+            self.q_of_kind[BODY] = self.rho * (self.g - self.body.acceleration)
+            ip2, cols2, vals2, b, take = extrapolation_rows(
+                loc.x, loc.kind, loc.grow, solved, loc.indptr, loc.indices, self.re_of_kind,
+                self.q_of_kind, n_lap, n_own, lc.kc)
+            ip, cols, vals = replace_rows(ip, cols, vals, ip2, cols2, vals2, take)
+            ext = loc.is_ppe & (SOURCE_OF[loc.kind[:n_own]] >= 0)
+            rhs_all[ext] = b
         self.ppe.set_operator(loc.n_rows, ip, cols, vals, loc.first_row)
         del ip, cols, vals                  # the solver keeps what it needs
         # Only the dummies' rows of the long list are needed after the solve: keep those and
@@ -427,14 +458,16 @@ class Simulation:
         p_own = np.zeros(n_own)
         p_own[loc.is_ppe] = np.maximum(p_rows, 0.0)
         p = self._with_halo(p=p_own)["p"]
-        if not self.walls_solved:
-            rg = self.rho * self.g
-            p_own = op.wall_pressure(loc.x, p, loc.kind, FLUID, _IS_WALL, loc.sp, loc.si,
-                                     lc.re_n, rg[0], rg[1], n_own, lc.kc)
+        if not self.neumann:        # (Neumann walls and dummies were solved with the fluid)
+            if not self.walls_solved:
+                rg = self.rho * self.g
+                p_own = op.wall_pressure(loc.x, p, loc.kind, FLUID, _IS_WALL, loc.sp, loc.si,
+                                         lc.re_n, rg[0], rg[1], n_own, lc.kc)
+                p = self._with_halo(p=p_own)["p"]
+            p_own = op.dummy_pressure(loc.x, p, loc.kind, _WALL_OF, loc.indptr, loc.indices,
+                                      lc.re_lap, self.rho * self.case.fluid.gravity, n_own,
+                                      lc.kc)
             p = self._with_halo(p=p_own)["p"]
-        p_own = op.dummy_pressure(loc.x, p, loc.kind, _WALL_OF, loc.indptr, loc.indices,
-                                  lc.re_lap, self.rho * self.case.fluid.gravity, n_own, lc.kc)
-        p = self._with_halo(p=p_own)["p"]
         grad = self.gradient(loc.x, p, loc.sp, loc.si, lc, n_own)
         fluid_own = P["kind"] == FLUID
         du = np.zeros((n_own, 2))

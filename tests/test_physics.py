@@ -13,11 +13,12 @@ from parmps.solver import Simulation
 from tests_helpers import CASES, small_wedge_toml
 
 
-@pytest.mark.parametrize("mps", [{}, {"wall_pressure": "extrapolated", "wall_slip": "free"}],
-                         ids=["solved walls", "Neumann free-slip walls"])
+@pytest.mark.parametrize("mps", [{}, {"wall_pressure": "extrapolated", "wall_slip": "free"},
+                                 {"wall_pressure": "neumann"}],
+                         ids=["solved walls", "Neumann free-slip walls", "Neumann walls in PPE"])
 def test_still_water_is_hydrostatic(comm_self, mps):
     """Bottom pressure within 5 % of rho g H after 0.25 s, no particle leaves the water; with
-    the walls in the PPE (default) and with the Neumann wall of [mps] wall_pressure."""
+    the walls in the PPE (default) and with the Neumann walls of [mps] wall_pressure."""
     case = replace_case(load_case(f"{CASES}/still_water.toml"), time={"t_end": 0.25}, mps=mps)
     sim = Simulation(case, comm_self)
     sim.initialise()

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from parmps.geometry import BODY, DUMMY, FLUID, WALL
+from parmps.geometry import BODY, BODY_DUMMY, DUMMY, FLUID, WALL
 from parmps.kernel import lattice_constants
 from parmps.neighbors import neighbor_lists
 from parmps.operators import slip_velocity, wall_pressure
@@ -92,3 +92,70 @@ def test_corrected_gradient_is_the_kernel_one_on_the_lattice_and_exact_at_a_flat
                                    atol=1e-9 * RHO * G)
     np.testing.assert_allclose(gk[inside], gc[inside], atol=1e-9 * RHO * G)
     np.testing.assert_allclose(gk[surface, 1], -0.5 * RHO * G, rtol=0.05)
+
+
+@pytest.mark.parametrize("wall_kind", [WALL, BODY])
+def test_neumann_rows_hold_for_a_linear_pressure_field(wall_kind):
+    """Walls and dummies in the PPE ([mps] wall_pressure = "neumann"): the extrapolation rows
+    hold exactly for p = rho g (H - y) + c x with q = rho g, scaled, columns sorted; and the
+    source's divergence sees the wall's normal velocity less dt g . n (the part q accounts for)
+    with the fluid's tangential one."""
+    from parmps.neumann import EXTRAPOLATED, SOURCE_OF, extrapolation_rows, radius_of_kind
+    x, kind = _floor(wall_kind=wall_kind)
+    if wall_kind == BODY:
+        kind[kind == DUMMY] = BODY_DUMMY
+    re_of = radius_of_kind(LC.re_n, LC.re_lap)
+    ip, ind = neighbor_lists(x, len(x), LC.re_lap, L0)
+    q_of = np.tile([0.0, -RHO * G], (5, 1))
+    grow = np.arange(len(x), dtype=np.int64)
+    solved = np.where(SOURCE_OF[kind] >= 0, EXTRAPOLATED, 1).astype(np.int8)
+    scale = 7.0
+    rp, rc, rv, b, take = extrapolation_rows(x, kind, grow, solved, ip, ind, re_of, q_of,
+                                             scale, len(x))
+    np.testing.assert_array_equal(take, kind != FLUID)
+    p = RHO * G * (H - x[:, 1]) + 300.0 * x[:, 0]
+    rows = np.flatnonzero(kind != FLUID)
+    lhs = np.array([rv[rp[r]:rp[r + 1]] @ p[rc[rp[r]:rp[r + 1]]] for r in range(len(rows))])
+    mid = _middle(x)
+    # a dummy's walls within re_lap carry fluid (the wall row), the rows away from the ends
+    check = mid[rows] & (x[rows, 1] > -3.5 * L0)
+    assert check.sum() > 40
+    np.testing.assert_allclose(lhs[check], b[check], atol=1e-9 * scale * RHO * G * H)
+    diag = np.array([rv[rp[r]:rp[r + 1]][rc[rp[r]:rp[r + 1]] == rows[r]].sum()
+                     for r in range(len(rows))])
+    np.testing.assert_allclose(diag, scale)
+    assert all(np.all(np.diff(rc[rp[r]:rp[r + 1]]) > 0) for r in range(len(rows)))
+    dt = 4e-4
+    u = np.where((kind == FLUID)[:, None], [2.0, -G * dt], [0.0, -1.0])
+    out = slip_velocity(x, u, kind, FLUID, ip, ind, LC.re_lap, len(x), 0.0, 0.0, -G * dt)
+    wall = (kind == wall_kind) & mid
+    np.testing.assert_allclose(out[wall], np.tile([2.0, -1.0 - G * dt], (wall.sum(), 1)),
+                               atol=1e-12)
+
+
+@pytest.mark.parametrize("wall_pressure,kept", [("neumann", (0.0, 0.01)),
+                                                 ("extrapolated", (0.3, 0.7))])
+def test_neumann_walls_in_the_ppe_stop_still_water_in_one_step(comm_self, wall_pressure, kept):
+    """Still water released from rest: one step of g dt is taken back by the projection when the
+    walls' extrapolation is part of the PPE; with the extrapolation after the solve the fluid
+    rows see a homogeneous Neumann floor and keep a fraction of g dt of their fall."""
+    from parmps.config import load_case, replace_case
+    from parmps.solver import Simulation
+    from tests_helpers import CASES
+    mps = {"gamma": 0.0, "gradient": "kernel", "divergence": "kernel", "compressibility": 0.0,
+           "free_surface": "ghost", "kernel": "c1", "wall_pressure": wall_pressure,
+           "wall_slip": "free"}
+    case = replace_case(load_case(f"{CASES}/still_water.toml"), mps=mps)
+    sim = Simulation(case, comm_self)
+    sim.initialise()
+    sim.step()
+    P = sim.parts
+    f = P["kind"] == FLUID
+    xf, vf, pf = P["x"][f], P["u"][f, 1], P["p"][f]
+    inner = (xf[:, 0] > 0.05) & (xf[:, 0] < 0.35) & (xf[:, 1] > 0.05) & (xf[:, 1] < 0.25)
+    fall = -vf[inner].mean() / (case.fluid.gravity * case.time.dt)
+    assert kept[0] <= abs(fall) <= kept[1]
+    if wall_pressure == "neumann":
+        slope = np.polyfit(xf[inner, 1], pf[inner], 1)[0]
+        assert slope == pytest.approx(-RHO * G, rel=0.01)
+    sim.destroy()

@@ -1,0 +1,172 @@
+"""A Neumann wall inside the PPE ([mps] wall_pressure = "neumann").
+
+Tank walls, body walls and their dummies are unknowns of the PPE whose rows state the wall
+extrapolation of Adami, Hu & Adams (2012, eq. 27) instead of a Laplacian:
+
+    wall w:   p_w - sum_f a_wf p_f = sum_f a_wf q . (r_w - r_f),   a_wf = W_wf / sum_f W_wf
+    dummy d:  p_d - sum_w a_dw p_w = sum_w a_dw q . (r_d - r_w)
+    q = rho (g - a_wall)
+
+(f the fluid neighbours within re_n, w the walls of the dummy's own boundary within re_lap, as
+in ``operators.wall_pressure`` and ``operators.dummy_pressure``; a wall with no fluid near it
+is dry, p = 0; a_wall = 0 for the tank and a body at constant velocity).  The fluid rows then
+see the same wall and dummy pressures in their Laplacian as the correction's gradient does
+afterwards.  With the extrapolation done after the solve ("extrapolated") the fluid rows leave
+the walls out, a homogeneous Neumann condition, while the gradient sees the hydrostatic wall
+pressure: the two disagree by rho g . n, and still water next to a floor keeps half of g dt of
+its fall every step.
+
+The wall's velocity enters through the source's divergence (free slip: the wall's normal
+velocity, the fluid's tangential one, ``operators.slip_velocity``), less the normal velocity
+dt q / rho . n n the condition above already accounts for: counted in both, still water
+released from rest is pushed up by 1.6 rho g in its first step.  (Imposing the projection's
+own condition dp/dn = rho / dt (u* - u_w) . n instead turns the O(l0) error of a fluid velocity
+read near the wall into a pressure of order rho u l0 / dt: +260 % on the 45 deg wedge.)
+
+The matrix is no longer symmetric (the extrapolation rows are not the transpose of the fluid
+rows' wall columns), so the solver runs FGMRES with BoomerAMG.  Rows are scaled by the fluid
+rows' full diagonal so that the residual weighs both kinds alike.  Every neighbour needed is
+in the step's list (re_n and re_lap are within its radius), so the halo is unchanged.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .geometry import BODY, BODY_DUMMY, DUMMY, FLUID, WALL
+from .kernel import w as _w
+
+#: For each kind code, the kind its extrapolation row reads (-1: a Laplacian row).
+SOURCE_OF = np.array([-1 if k == FLUID else FLUID if k in (WALL, BODY)
+                      else WALL if k == DUMMY else BODY for k in range(5)], np.int64)
+assert SOURCE_OF[BODY_DUMMY] == BODY
+
+#: ``solved`` code of ``operators.ppe_rows`` for a row that is not a Laplacian but is an
+#: unknown (its column stays in the neighbours' rows).
+EXTRAPOLATED = 2
+
+
+def radius_of_kind(re_n: float, re_lap: float) -> np.ndarray:
+    """Radius of each kind's extrapolation: re_n for walls (from the fluid), re_lap for dummies
+    (from their walls, as ``operators.dummy_pressure``)."""
+    return np.array([0.0 if s < 0 else re_n if s == FLUID else re_lap for s in SOURCE_OF])
+
+
+@numba.njit(cache=True)
+def extrapolation_rows(x, kind, grow, solved, indptr, indices, re_of, q_of, scale, n_rows,
+                       kc=0.0):
+    """CSR (global columns, sorted) of the extrapolation rows of the owned PPE particles with
+    SOURCE_OF[kind] >= 0, in row order, times ``scale``, their right-hand sides b, and for
+    every owned PPE row whether it is one of them.
+
+    q_of[k] is the pressure gradient rho (g - a) the boundary of wall kind k imposes (a dummy
+    row takes its walls').  A neighbour j of the source kind within re_of[kind_i] enters the
+    weights; it is a column only if solved[j] (a free-surface neighbour has p = 0).
+    """
+    n_ppe = 0
+    n_ext = 0
+    for i in range(n_rows):
+        if grow[i] >= 0:
+            n_ppe += 1
+            if SOURCE_OF[kind[i]] >= 0:
+                n_ext += 1
+    take = np.zeros(n_ppe, np.bool_)
+    ip = np.zeros(n_ext + 1, np.int32)
+    cap = indptr[n_rows] + n_ext
+    cols = np.empty(cap, np.int32)
+    vals = np.empty(cap)
+    b = np.zeros(n_ext)
+    r = 0
+    e = 0
+    pos = 0
+    for i in range(n_rows):
+        if grow[i] < 0:
+            continue
+        src = SOURCE_OF[kind[i]]
+        if src < 0:
+            r += 1
+            continue
+        take[r] = True
+        r += 1
+        re = re_of[kind[i]]
+        wk = kind[i] if src == FLUID else src             # the wall kind whose q applies
+        qx = q_of[wk, 0]
+        qy = q_of[wk, 1]
+        start = pos
+        cols[pos] = grow[i]
+        vals[pos] = scale
+        pos += 1
+        sw = 0.0
+        sb = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if kind[j] != src:
+                continue
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            w = _w(np.hypot(dx, dy), re, kc)
+            if w <= 0.0:
+                continue
+            sw += w
+            sb -= w * (qx * dx + qy * dy)          # q . (r_i - r_j)
+            if solved[j] and grow[j] >= 0:
+                cols[pos] = grow[j]
+                vals[pos] = -w
+                pos += 1
+        if sw > 0.0:
+            for a in range(start + 1, pos):
+                vals[a] *= scale / sw
+            b[e] = scale * sb / sw
+        _sort_row(cols, vals, start, pos)
+        e += 1
+        ip[e] = pos
+    return ip, cols[:pos].copy(), vals[:pos].copy(), b, take
+
+
+@numba.njit(cache=True)
+def _sort_row(cols, vals, start, stop):
+    """Insertion sort of one CSR row by column (rows arrive nearly sorted)."""
+    for a in range(start + 1, stop):
+        ck = cols[a]
+        vk = vals[a]
+        c = a - 1
+        while c >= start and cols[c] > ck:
+            cols[c + 1] = cols[c]
+            vals[c + 1] = vals[c]
+            c -= 1
+        cols[c + 1] = ck
+        vals[c + 1] = vk
+
+
+@numba.njit(cache=True)
+def replace_rows(ip, cols, vals, ip2, cols2, vals2, take):
+    """The CSR whose row r is row r of (ip, cols, vals), or where take[r] the next row of
+    (ip2, cols2, vals2)."""
+    n = ip.shape[0] - 1
+    size = 0
+    e = 0
+    for r in range(n):
+        if take[r]:
+            size += ip2[e + 1] - ip2[e]
+            e += 1
+        else:
+            size += ip[r + 1] - ip[r]
+    out_ip = np.zeros(n + 1, np.int32)
+    out_c = np.empty(size, np.int32)
+    out_v = np.empty(size)
+    pos = 0
+    e = 0
+    for r in range(n):
+        if take[r]:
+            lo, hi = ip2[e], ip2[e + 1]
+            out_c[pos:pos + hi - lo] = cols2[lo:hi]
+            out_v[pos:pos + hi - lo] = vals2[lo:hi]
+            e += 1
+        else:
+            lo, hi = ip[r], ip[r + 1]
+            out_c[pos:pos + hi - lo] = cols[lo:hi]
+            out_v[pos:pos + hi - lo] = vals[lo:hi]
+        pos += hi - lo
+        out_ip[r + 1] = pos
+    return out_ip, out_c, out_v
+
