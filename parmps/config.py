@@ -189,14 +189,17 @@ class MPS:
     shifting_form: str = _f("fixed", choices=tuple(DIFFUSION),
                             doc="shifting diffusion D: A l0^2 (Lind et al. 2012) or the "
                                 "Courant-limited A l0 |u| dt (Skillen et al. 2013)")
-    free_surface: str = _f("dirichlet", choices=("dirichlet", "ghost"),
+    free_surface: str = _f("dirichlet", choices=("dirichlet", "ghost", "linear"),
                            doc="free-surface condition: p = 0 on the flagged surface particles "
                                "(the Zhang-Wan test), or every fluid particle solved with the "
                                "neighbours missing from its Laplacian's support taken as "
                                "ghosts at p = 0, weighted so that a flat surface's p = 0 line "
                                "lies l0 / 2 beyond its last row, and the density term faded "
                                "out between surface_n_high and surface_n_low (continuous in "
-                               "the positions; the flags stay for output and shifting)")
+                               "the positions; the flags stay for output and shifting); "
+                               "\"linear\": as \"ghost\" with the ghosts' pressure the linear "
+                               "extrapolation to 0 at the water's edge, so that a hydrostatic "
+                               "field solves the rows below the surface")
     surface_n_low: float = _f(0.8, lo=0.0, hi=1.0,
                               doc="n* below this fraction of n0: free surface")
     surface_n_high: float = _f(0.97, lo=0.0, hi=1.0,

@@ -86,3 +86,28 @@ def ghost_weight(re_over_l0: float, laplacian: str, kc: float = 0.0) -> float:
         mid = np.sqrt(lo * hi)
         lo, hi = (mid, hi) if f(mid) > 0 else (lo, mid)
     return float(np.sqrt(lo * hi))
+
+
+@lru_cache(maxsize=16)
+def linear_ghost_table(re_over_l0: float, laplacian: str, kc: float = 0.0) -> np.ndarray:
+    """Knots (missing fraction m, l0 / d) of the ghost condition that is exact for a linear
+    field vanishing at the water's edge ([mps] free_surface = "linear").
+
+    Row i's ghosts at p = 0 are replaced by the linear extrapolation of p_i through the edge,
+    p_g = p_i (1 - n . r_ig / d_i), n the outward normal and d_i the distance from i to the
+    edge.  Their share of row i is p_i sum_g c (n . r_ig) / d_i, and the ghosts' first moment
+    is the present neighbours' with its sign turned (a full lattice support has none), so the
+    diagonal grows by |sum_j c_ij r_ij| / d_i over the present neighbours, no weight to fit.
+    d_i comes from the missing fraction m_i = max(0, full - sum_j c_ij) / full through these
+    knots: row k of a flat lattice surface has d = (k + SURFACE_OFFSET) l0; m = 0 is far inside
+    (l0 / d = 0).  With the kappa ghost a hydrostatic field is not a solution (the rows below
+    the surface need their zero lines 0.76, 0.24, -0.26 l0 above the top row, MPS Laplacian at
+    4 l0), and the edge layer that makes starts still water moving from its surface."""
+    o, c = pair_weights(re_over_l0, laplacian, kc)
+    full = c.sum()
+    knots = [(0.0, 0.0)]
+    for k in range(int(np.ceil(re_over_l0)), -1, -1):
+        m = c[o[:, 1] > k + 0.5].sum() / full
+        if m > 0.0:
+            knots.append((m, 1.0 / (k + SURFACE_OFFSET)))
+    return np.array(knots).T.copy()

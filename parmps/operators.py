@@ -260,7 +260,7 @@ def screening_diagonal(rho: float, alpha: float, dt: float, n0_lap: float, lam: 
 
 @numba.njit(cache=True)
 def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, diag_surface,
-             kernel=False, ghost_full=0.0, ghost_kappa=1.0, kc=0.0):
+             kernel=False, ghost_full=0.0, ghost_kappa=1.0, kc=0.0, ghost_table=None):
     """CSR of the negated PPE operator for the owned PPE particles, global column numbers, and
     <div u>_i at the same radius for the solved rows (0 elsewhere), from the same pairs.
 
@@ -289,7 +289,10 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
     neighbours missing from row i's support count as particles at p = 0: its diagonal grows by
     ghost_kappa max(0, ghost_full - sum_j c_ij) over every neighbour (walls and dummies fill
     the support), a free-surface condition that varies continuously with the positions instead
-    of a flag (``parmps.freesurface``).
+    of a flag (``parmps.freesurface``).  With ``ghost_table`` (knots (m, l0 / d) of
+    ``freesurface.linear_ghost_table``, divided by l0) the ghosts extrapolate p_i linearly to
+    zero at the water's edge instead: the diagonal grows by
+    max(|sum_j c_ij r_ij| / d(m_i), full - sum_j c_ij), m_i the missing fraction.
     """
     n_loc = 0
     for i in range(n_rows):
@@ -315,6 +318,8 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
             diag = diag_extra
             sd = 0.0
             present = 0.0
+            sx = 0.0
+            sy = 0.0
             for k in range(indptr[i], indptr[i + 1]):
                 j = indices[k]
                 dx, dy = _offset(x, i, j)
@@ -329,6 +334,8 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                     w = _w(np.sqrt(r2), re, kc)
                     sd += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) / r2 * w
                 present += w
+                sx += w * dx
+                sy += w * dy
                 if grow[j] < 0:
                     continue
                 diag += w
@@ -337,7 +344,12 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                     vals[pos] = -w
                     pos += 1
             if ghost_full > 0.0 and present < ghost_full:
-                diag += ghost_kappa * (ghost_full - present)
+                miss = ghost_full - present
+                if ghost_table is not None:
+                    inv_d = np.interp(miss / ghost_full, ghost_table[0], ghost_table[1])
+                    diag += max(np.hypot(sx, sy) * inv_d, miss)
+                else:
+                    diag += ghost_kappa * miss
             vals[start] = diag
             div[i] = 2.0 / n0 * sd
             for a in range(start + 1, pos):

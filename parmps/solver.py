@@ -37,7 +37,7 @@ from . import operators as op
 from .body import RigidBody, make_body
 from .config import Case, case_dir, ppe_options, reference_speed
 from .decomp import Decomposition
-from .freesurface import full_sum, ghost_weight
+from .freesurface import full_sum, ghost_weight, linear_ghost_table
 from .geometry import BODY, FLUID, WALL, build_particles
 from .kernel import KERNEL_TANGENT, lattice_constants
 from .neighbors import cell_order, neighbor_lists, subset_lists
@@ -161,12 +161,16 @@ class Simulation:
         # the PPE operator's normaliser: L = 2D / (n lam) sum_j c_ij (p_j - p_i), c = W or |W'|/r
         lc = self.lc
         self.lap_norm = (lc.m0_lap, 1.0) if self.kernel_lap else (lc.n0_lap, lc.lam)
-        self.ghost_surface = m.free_surface == "ghost"
+        self.ghost_surface = m.free_surface in ("ghost", "linear")
         # (full lattice sum of the PPE's pair weight, ghost weight kappa); (0, 1): no ghosts
         self.ghost = (0.0, 1.0)
+        self.ghost_table = None         # knots (m, 1 / d) of the linear ghost
         if self.ghost_surface:
             self.ghost = (full_sum(m.re_laplacian, m.laplacian, self.l0, self.lc.kc),
                           ghost_weight(m.re_laplacian, m.laplacian, self.lc.kc))
+        if m.free_surface == "linear":
+            self.ghost_table = linear_ghost_table(m.re_laplacian, m.laplacian, self.lc.kc) \
+                / np.array([[1.0], [self.l0]])
         self.shifting = m.shifting > 0
         self.diffusion = DIFFUSION[m.shifting_form]
         self.c0 = concentration_norm(self.l0, self.lc.re_n)
@@ -424,7 +428,8 @@ class Simulation:
                                                        lc.kc))["u"]
         ip, cols, vals, div = op.ppe_rows(loc.x, u_div, loc.grow, solved, loc.indptr,
                                           loc.indices, lc.re_lap, n_lap, n_own, diag_extra,
-                                          lc.n0_lap, kernel_lap, *self.ghost, lc.kc)
+                                          lc.n0_lap, kernel_lap, *self.ghost, lc.kc,
+                                          self.ghost_table)
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         gamma = self.gamma_of_kind[loc.kind[:n_own]]
         if self.ghost_surface:      # no density term where the support is cut by the surface

@@ -335,3 +335,41 @@ def test_kernel_divergence_across_re(kernel):
                                           1, kc)[0])
     expected = 2.0 / c.m0 * 0.85 / c.re_n if kernel == "paper" else 0.0
     assert jumps[0] - jumps[1] == pytest.approx(expected, rel=1e-6, abs=1e-4)
+
+
+@pytest.mark.parametrize("laplacian, re_lap", [("mps", 4.0), ("kernel", 2.1)])
+@pytest.mark.parametrize("kernel_shape", ["paper", "c1"])
+def test_linear_ghost_makes_a_linear_field_through_the_waters_edge_solve_every_row(
+        laplacian, re_lap, kernel_shape):
+    """[mps] free_surface = "linear": on a lattice half-plane, p = y_edge - y with the water's
+    edge half a spacing above the top row gives a zero residual in every row, the rows next to
+    the surface included; the kappa ghost leaves a residual of order the top rows' missing
+    weight there (the edge layer that sets still water moving)."""
+    from parmps.freesurface import full_sum, ghost_weight, linear_ghost_table
+    from parmps.kernel import KERNEL_TANGENT
+
+    kc = KERNEL_TANGENT[kernel_shape]
+    c = lattice_constants(L0, 2.1, re_lap, kc=kc)
+    kernel = laplacian == "kernel"
+    full = full_sum(re_lap, laplacian, L0, kc)
+    table = linear_ghost_table(re_lap, laplacian, kc) / np.array([[1.0], [L0]])
+    nx, ny = 41, 16
+    ii, jj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    x = np.stack([ii.ravel(), -jj.ravel()], axis=1) * L0             # top row at y = 0
+    n = len(x)
+    grow = np.arange(n, dtype=np.int64)
+    solved = np.ones(n, bool)
+    ip, ind = neighbor_lists(x, n, c.re_lap + 0.5 * L0)
+    p = 0.5 * L0 - x[:, 1]
+    middle = (ii.ravel() >= 8) & (ii.ravel() <= nx - 9) & (jj.ravel() <= ny - 6)
+    res = {}
+    for name, args in (("linear", (full, 1.0, kc, table)),
+                       ("kappa", (full, ghost_weight(re_lap, laplacian, kc), kc))):
+        rows, cols, vals, _ = op.ppe_rows(x, np.zeros_like(x), grow, solved, ip, ind,
+                                          c.re_lap, c.m0_lap if kernel else c.n0_lap, n, 0.0,
+                                          1.0, kernel, *args)
+        r = np.array([vals[rows[i]:rows[i + 1]] @ p[cols[rows[i]:rows[i + 1]]]
+                      for i in range(n)])
+        res[name] = np.abs(r[middle]).max() / (full * L0)
+    assert res["linear"] < 1e-12
+    assert res["kappa"] > 1e-3
