@@ -44,6 +44,11 @@ assert SOURCE_OF[BODY_DUMMY] == BODY
 #: ``solved`` code of ``operators.ppe_rows`` for a row that is not a Laplacian but is an
 #: unknown (its column stays in the neighbours' rows).
 EXTRAPOLATED = 2
+#: ``solved`` code of a wall or dummy above the water: left out of every row (``air_solids``).
+AIR = 3
+#: A solid whose fluid neighbours all lie more than this many spacings below it (along q) is
+#: above the water.
+AIR_DEPTH = 0.5
 
 
 def radius_of_kind(re_n: float, re_lap: float) -> np.ndarray:
@@ -88,6 +93,13 @@ def extrapolation_rows(x, kind, grow, solved, indptr, indices, re_of, q_of, scal
             continue
         take[r] = True
         r += 1
+        if solved[i] == AIR:           # a solid above the water (``air_solids``): p = 0
+            cols[pos] = grow[i]
+            vals[pos] = scale
+            pos += 1
+            e += 1
+            ip[e] = pos
+            continue
         re = re_of[kind[i]]
         wk = kind[i] if src == FLUID else src             # the wall kind whose q applies
         qx = q_of[wk, 0]
@@ -100,7 +112,7 @@ def extrapolation_rows(x, kind, grow, solved, indptr, indices, re_of, q_of, scal
         sb = 0.0
         for k in range(indptr[i], indptr[i + 1]):
             j = indices[k]
-            if kind[j] != src:
+            if kind[j] != src or solved[j] == AIR:
                 continue
             dx = x[j, 0] - x[i, 0]
             dy = x[j, 1] - x[i, 1]
@@ -170,3 +182,54 @@ def replace_rows(ip, cols, vals, ip2, cols2, vals2, take):
         out_ip[r + 1] = pos
     return out_ip, out_c, out_v
 
+
+
+@numba.njit(cache=True)
+def air_solids(x, kind, indptr, indices, re, q_of, depth, n_rows):
+    """Owned walls and dummies above the water: some fluid lies within re, all of it more
+    than ``depth`` below them along q = rho (g - a) of their boundary (none with q = 0).
+
+    The fluid rows, the dummies' rows and the correction's gradient leave them out, so that a
+    fluid particle at the waterline sees the air above it as missing on both sides of the wall
+    (the free-surface ghosts of ``operators.ppe_rows`` then cover it as on a flat surface).
+    Kept, the wall column above the water counts as present with the extrapolation's linear
+    continuation (a negative pressure, clipped to 0 for the gradient): the corner row is then
+    neither a flat-surface row nor consistent with the gradient."""
+    out = np.zeros(n_rows, np.bool_)
+    for i in range(n_rows):
+        src = SOURCE_OF[kind[i]]
+        if src < 0:
+            continue
+        wk = kind[i] if src == FLUID else src
+        qx = q_of[wk, 0]
+        qy = q_of[wk, 1]
+        qn = np.hypot(qx, qy)
+        if qn <= 0.0:
+            continue
+        high = -np.inf                 # max over the fluid of q^ . (r_i - r_f)
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if kind[j] != FLUID:
+                continue
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            if dx * dx + dy * dy >= re * re:
+                continue
+            high = max(high, -(qx * dx + qy * dy) / qn)
+        out[i] = high > -np.inf and high < -depth
+    return out
+
+
+@numba.njit(cache=True)
+def without(indptr, indices, drop, n_rows):
+    """The CSR neighbour list of rows i < n_rows with the neighbours j where drop[j] removed."""
+    ptr = np.zeros(n_rows + 1, np.int64)
+    out = np.empty(indptr[n_rows], indices.dtype)
+    pos = 0
+    for i in range(n_rows):
+        for k in range(indptr[i], indptr[i + 1]):
+            if not drop[indices[k]]:
+                out[pos] = indices[k]
+                pos += 1
+        ptr[i + 1] = pos
+    return ptr, out[:pos].copy()

@@ -265,9 +265,10 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
     <div u>_i at the same radius for the solved rows (0 elsewhere), from the same pairs.
 
     ``grow[j]`` is the global PPE row of particle j (-1 outside the PPE: dummies), ``solved[j]``
-    is false for free-surface particles, whose p_j = 0 is known, and 2 for an unknown whose row
+    is false for free-surface particles, whose p_j = 0 is known, 2 for an unknown whose row
     is not a Laplacian (``parmps.neumann``: its row here is a placeholder diagonal, its column
-    is kept in the neighbours' rows).  A solved row i reads
+    is kept in the neighbours' rows), and 3 for a wall or dummy above the water that the rows
+    leave out altogether (``neumann.air_solids``).  A solved row i reads
     sum_j W_ij (p_i - p_j) + diag_extra p_i over PPE neighbours j, i.e. the MPS Laplacian
     (eq. 5) times -n0 lam / (2D): symmetric positive definite.  Surface rows read
     diag_surface p_i = 0.  Rows are the owned particles i < n_rows with grow[i] >= 0, in that
@@ -312,7 +313,7 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
         start = pos
         cols[pos] = grow[i]
         pos += 1
-        if not solved[i] or solved[i] == 2:
+        if not solved[i] or solved[i] >= 2:
             vals[start] = diag_surface
         else:
             diag = diag_extra
@@ -324,7 +325,7 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                 j = indices[k]
                 dx, dy = _offset(x, i, j)
                 r2 = dx * dx + dy * dy
-                if r2 >= re2:
+                if r2 >= re2 or solved[j] == 3:     # (3: a solid in the air, not there)
                     continue
                 if kernel:              # |W'| / r for both: the kernel Laplacian
                     dist = np.sqrt(r2)

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import neumann as nm
 from . import operators as op
 from .body import RigidBody, make_body
 from .config import Case, case_dir, ppe_options, reference_speed
@@ -41,7 +42,6 @@ from .freesurface import full_sum, ghost_weight, linear_ghost_table
 from .geometry import BODY, FLUID, WALL, build_particles
 from .kernel import KERNEL_TANGENT, lattice_constants
 from .neighbors import cell_order, neighbor_lists, subset_lists
-from .neumann import EXTRAPOLATED, SOURCE_OF, extrapolation_rows, radius_of_kind, replace_rows
 from .ppe import PressureSolver, SolveStats, log_event
 from .schemes import DIVERGENCES, GRADIENTS, SOURCES
 from .sensors import gauge_points, partial_sums, readings
@@ -118,6 +118,7 @@ class Local:
     indptr: np.ndarray = None
     indices: np.ndarray = None
     sp: np.ndarray = None
+    air: np.ndarray = None           # solids above the water (Neumann walls), owned + halo
     si: np.ndarray = None
 
 
@@ -153,7 +154,7 @@ class Simulation:
         self.walls_solved = m.wall_pressure == "solved"
         # walls and dummies as PPE unknowns with extrapolation rows (parmps.neumann)
         self.neumann = m.wall_pressure == "neumann"
-        self.re_of_kind = radius_of_kind(self.lc.re_n, self.lc.re_lap)
+        self.re_of_kind = nm.radius_of_kind(self.lc.re_n, self.lc.re_lap)
         # rho (g - a) per wall kind (the tank's a = 0; the body's set every step)
         self.q_of_kind = np.tile(self.rho * self.g, (5, 1))
         self.free_slip = m.wall_slip == "free"
@@ -394,12 +395,16 @@ class Simulation:
                                         lc.kc)
         lap_rows = loc.is_ppe
         if self.neumann:
-            lap_rows = loc.is_ppe & (SOURCE_OF[loc.kind[:loc.n_own]] < 0)
+            lap_rows = loc.is_ppe & (nm.SOURCE_OF[loc.kind[:loc.n_own]] < 0)
         surf_own = op.surface_flags(nd, fabs, lap_rows, lc.n0, lc.f0, mp.surface_n_low,
                                     mp.surface_n_high, mp.surface_asymmetry)
         free = (lap_rows & ~surf_own if not self.ghost_surface else lap_rows).astype(np.int8)
         if self.neumann:
-            free[loc.is_ppe & ~lap_rows] = EXTRAPOLATED
+            free[loc.is_ppe & ~lap_rows] = nm.EXTRAPOLATED
+            # the body's wall condition with its last acceleration
+            self.q_of_kind[BODY] = self.rho * (self.g - self.body.acceleration)
+            free[nm.air_solids(loc.x, loc.kind, loc.indptr, loc.indices, lc.re_lap,
+                               self.q_of_kind, nm.AIR_DEPTH * self.l0, loc.n_own)] = nm.AIR
         solved = self._with_halo(solved=free)["solved"]
         return nd, surf_own, solved
 
@@ -439,13 +444,13 @@ class Simulation:
         src = self.source(div, nd, lc.n0, gamma, self.rho, dt)
         scale = -n_lap * lam / 4.0
         rhs_all = np.where(solved[:n_own] == 1, scale * src, 0.0)
-        if self.neumann:            # the body's wall condition with its last acceleration
-            self.q_of_kind[BODY] = self.rho * (self.g - self.body.acceleration)
-            ip2, cols2, vals2, b, take = extrapolation_rows(
+        if self.neumann:
+            loc.air = solved == nm.AIR
+            ip2, cols2, vals2, b, take = nm.extrapolation_rows(
                 loc.x, loc.kind, loc.grow, solved, loc.indptr, loc.indices, self.re_of_kind,
                 self.q_of_kind, n_lap, n_own, lc.kc)
-            ip, cols, vals = replace_rows(ip, cols, vals, ip2, cols2, vals2, take)
-            ext = loc.is_ppe & (SOURCE_OF[loc.kind[:n_own]] >= 0)
+            ip, cols, vals = nm.replace_rows(ip, cols, vals, ip2, cols2, vals2, take)
+            ext = loc.is_ppe & (nm.SOURCE_OF[loc.kind[:n_own]] >= 0)
             rhs_all[ext] = b
         self.ppe.set_operator(loc.n_rows, ip, cols, vals, loc.first_row)
         del ip, cols, vals                  # the solver keeps what it needs
@@ -473,7 +478,10 @@ class Simulation:
                                       lc.re_lap, self.rho * self.case.fluid.gravity, n_own,
                                       lc.kc)
             p = self._with_halo(p=p_own)["p"]
-        grad = self.gradient(loc.x, p, loc.sp, loc.si, lc, n_own)
+        sp, si = loc.sp, loc.si
+        if self.neumann:            # the solids above the water are not there
+            sp, si = nm.without(sp, si, loc.air, n_own)
+        grad = self.gradient(loc.x, p, sp, si, lc, n_own)
         fluid_own = P["kind"] == FLUID
         du = np.zeros((n_own, 2))
         du[fluid_own] = -dt / self.rho * grad[fluid_own]

@@ -159,3 +159,50 @@ def test_neumann_walls_in_the_ppe_stop_still_water_in_one_step(comm_self, wall_p
         slope = np.polyfit(xf[inner, 1], pf[inner], 1)[0]
         assert slope == pytest.approx(-RHO * G, rel=0.01)
     sim.destroy()
+
+
+def test_solids_above_the_water_are_left_out():
+    """``neumann.air_solids``: with q = rho g the side wall's particles (and dummies) more than
+    half a spacing above the highest fluid within re are above the water; those level with it
+    or below are not, nor is anything with q = 0."""
+    from parmps.neumann import AIR_DEPTH, air_solids
+    ii, jj = np.meshgrid(np.arange(-4, 12), np.arange(0, 16), indexing="ij")
+    x = np.stack([ii.ravel() * L0, jj.ravel() * L0], axis=1).astype(float)
+    kind = np.where(ii.ravel() >= 0, FLUID, np.where(ii.ravel() == -1, WALL, DUMMY))
+    water = (kind != FLUID) | (jj.ravel() <= 7)                  # fluid up to row 7
+    x, kind = x[water], kind[water].astype(np.int64)
+    ip, ind = neighbor_lists(x, len(x), LC.re_lap, L0)
+    q_of = np.tile([0.0, -RHO * G], (5, 1))
+    air = air_solids(x, kind, ip, ind, LC.re_lap, q_of, AIR_DEPTH * L0, len(x))
+    solid = kind != FLUID
+    dist = np.linalg.norm(x[:, None, :] - x[None, kind == FLUID, :], axis=2).min(axis=1)
+    near = solid & (dist < LC.re_lap)                              # fluid within re_lap
+    assert near.sum() > 30
+    np.testing.assert_array_equal(air[near], x[near, 1] > 7.5 * L0)
+    assert not air[kind == FLUID].any()
+    assert not air_solids(x, kind, ip, ind, LC.re_lap, 0.0 * q_of, AIR_DEPTH * L0,
+                          len(x)).any()
+
+
+def test_still_water_with_neumann_walls_and_the_linear_surface_stays_still(comm_self):
+    """Still water released from rest with walls in the PPE, the linear ghost surface, the
+    corrected gradient and gamma 0: after 100 steps (0.05 s) every region moves at well under
+    1 mm/s (the kappa ghost with the kernel gradient: 19 mm/s, its top corners 106)."""
+    from parmps.config import load_case, replace_case
+    from parmps.solver import Simulation
+    from tests_helpers import CASES
+    mps = {"gamma": 0.0, "gradient": "corrected", "divergence": "kernel",
+           "compressibility": 0.0, "free_surface": "linear", "kernel": "c1",
+           "wall_pressure": "neumann"}
+    case = replace_case(load_case(f"{CASES}/still_water.toml"), mps=mps)
+    sim = Simulation(case, comm_self)
+    sim.initialise()
+    for _ in range(100):
+        sim.step()
+    P = sim.parts
+    f = P["kind"] == FLUID
+    speed = np.hypot(*P["u"][f].T)
+    top = P["x"][f, 1] > 0.3 - 1.5 * case.domain.spacing
+    assert np.sqrt((speed ** 2).mean()) < 2e-4
+    assert speed[top].max() < 1e-3
+    sim.destroy()
