@@ -19,9 +19,12 @@ from __future__ import annotations
 
 from functools import lru_cache
 
+import numba
 import numpy as np
 
+from .kernel import dw as _dw
 from .kernel import lattice_offsets, weight, weight_derivative
+from .operators import gradient_kernel
 
 #: Where the p = 0 line of a flat free surface lies beyond its last row, in spacings.
 SURFACE_OFFSET = 0.5
@@ -111,3 +114,66 @@ def linear_ghost_table(re_over_l0: float, laplacian: str, kc: float = 0.0) -> np
         if m > 0.0:
             knots.append((m, 1.0 / (k + SURFACE_OFFSET)))
     return np.array(knots).T.copy()
+
+
+def gradient_ghost(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: np.ndarray,
+                   lc, n_rows: int) -> np.ndarray:
+    """The kernel gradient (``operators.gradient_kernel``, p_min reference) with the neighbours
+    missing from its support taken as the linear ghosts of [mps] free_surface = "linear":
+
+        <grad p>_i += (D / m0) [-(p_i - p^_i) S_i - (p_i / d_i) (M0 - M_i) n_i],
+
+    S_i = sum_j |W'| / r r_ij and M_i = sum_j |W'| / r r_ij (x) r_ij over the neighbours
+    present, M0 = m0 / D I the lattice's, n_i = -S_i / |S_i| and d_i the distance to the
+    water's edge from the missing fraction (``linear_ghost_table`` of these weights): the
+    ghosts' share of the sum, sum_g (p_g - p^_i) r_ig c_ig with p_g = p_i (1 - n . r_ig / d_i)
+    and sum_g r c = -S_i.  Exact for a linear field vanishing at the edge of a flat surface, the
+    field the PPE rows of the linear ghost solve exactly, where the plain kernel gradient reads
+    half of it (still water's top row falls at g / 2) and the renormalised one doubles its
+    noise; the kernel gradient wherever the support is full."""
+    g = gradient_kernel(x, p, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc)
+    re_over_l0 = lc.re_n / lc.l0
+    table = linear_ghost_table(re_over_l0, "kernel", lc.kc) / np.array([[1.0], [lc.l0]])
+    _add_ghosts(g, x, p, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc,
+                full_sum(re_over_l0, "kernel", lc.l0, lc.kc), table)
+    return g
+
+
+@numba.njit(cache=True)
+def _add_ghosts(g, x, p, indptr, indices, re, m0, n_rows, kc, full, table):
+    """The ghosts' terms of ``gradient_ghost``, added to the kernel gradient g in place."""
+    for i in range(n_rows):
+        q = p[i]                            # the kernel gradient's reference, p^_i
+        pres = 0.0
+        sx = 0.0
+        sy = 0.0
+        mxx = 0.0
+        mxy = 0.0
+        myy = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            r = np.hypot(dx, dy)
+            if r >= re or r <= 0.0:
+                continue
+            q = min(q, p[j])
+            c = _dw(r, re, kc) / r
+            pres += c
+            sx += c * dx
+            sy += c * dy
+            mxx += c * dx * dx
+            mxy += c * dx * dy
+            myy += c * dy * dy
+        ss = np.hypot(sx, sy)
+        if pres >= full or ss <= 0.0:
+            continue
+        nx = -sx / ss
+        ny = -sy / ss
+        inv_d = np.interp((full - pres) / full, table[0], table[1])
+        gxx = 0.5 * m0 - mxx                # the ghosts' second moment M0 - M_i
+        gyy = 0.5 * m0 - myy
+        ex = -(p[i] - q) * sx - p[i] * inv_d * (gxx * nx - mxy * ny)
+        ey = -(p[i] - q) * sy - p[i] * inv_d * (-mxy * nx + gyy * ny)
+        g[i, 0] += 2.0 / m0 * ex
+        g[i, 1] += 2.0 / m0 * ey

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import operators as op
+from .freesurface import gradient_ghost
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,14 @@ for _name, _loop, _weights, _doc in (
          "M_i^-1 sum_j (p_j - p_min) r_ij |W'| / r (renormalised kernel gradient)")):
     GRADIENTS.register(_name, weights=_weights, radius="re_n", doc=_doc)(
         _on_short_list(_loop, "m0" if _weights == "kernel" else "n0"))
+
+
+@GRADIENTS.register("ghost", weights="kernel", radius="re_n",
+                    doc="the kernel gradient with the neighbours missing from its support as "
+                        "the linear ghosts of free_surface = \"linear\" (exact for a "
+                        "hydrostatic field up to the surface)")
+def _gradient_ghost(x, p, sp, si, lc, n_rows, *_):
+    return gradient_ghost(x, p, sp, si, lc, n_rows)
 
 
 @DIVERGENCES.register("laplacian", weights="mps", radius="re_lap",

@@ -373,3 +373,35 @@ def test_linear_ghost_makes_a_linear_field_through_the_waters_edge_solve_every_r
         res[name] = np.abs(r[middle]).max() / (full * L0)
     assert res["linear"] < 1e-12
     assert res["kappa"] > 1e-3
+
+
+@pytest.mark.parametrize("kernel_shape", ["paper", "c1"])
+def test_ghost_gradient_is_exact_for_a_hydrostatic_field_up_to_the_surface(kernel_shape):
+    """[mps] gradient = "ghost": on a lattice half-plane, p = rho g (y_edge - y) with the edge
+    half a spacing above the top row reads (0, -rho g) in every row, the surface rows
+    included (the plain kernel gradient reads half of it on the top row), and equals the
+    kernel gradient wherever the support is full, for any field."""
+    from parmps.freesurface import gradient_ghost
+    from parmps.kernel import KERNEL_TANGENT
+
+    kc = KERNEL_TANGENT[kernel_shape]
+    c = lattice_constants(L0, kc=kc)
+    nx, ny = 31, 10
+    ii, jj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    x = np.stack([ii.ravel(), -jj.ravel()], axis=1) * L0             # top row at y = 0
+    n = len(x)
+    ip, ind = neighbor_lists(x, n, c.re_n + 0.1 * L0)
+    rho_g = 9810.0
+    p = rho_g * (0.5 * L0 - x[:, 1])
+    g = gradient_ghost(x, p, ip, ind, c, n)
+    gk = op.gradient_kernel(x, p, ip, ind, c.re_n, c.m0, n, kc)
+    middle = (ii.ravel() >= 4) & (ii.ravel() <= nx - 5) & (jj.ravel() <= ny - 4)
+    np.testing.assert_allclose(g[middle], np.tile([0.0, -rho_g], (middle.sum(), 1)),
+                               atol=1e-9 * rho_g)
+    top = middle & (jj.ravel() == 0)
+    np.testing.assert_allclose(gk[top, 1], -0.5 * rho_g, rtol=0.05)
+    inside = middle & (jj.ravel() >= 3)
+    q = np.sin(37.0 * x[:, 0]) * np.cos(23.0 * x[:, 1])                  # any field
+    np.testing.assert_allclose(gradient_ghost(x, q, ip, ind, c, n)[inside],
+                               op.gradient_kernel(x, q, ip, ind, c.re_n, c.m0, n, kc)[inside],
+                               atol=1e-12)

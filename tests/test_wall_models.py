@@ -186,18 +186,18 @@ def test_solids_above_the_water_are_left_out():
 
 def test_still_water_with_neumann_walls_and_the_linear_surface_stays_still(comm_self):
     """Still water released from rest with walls in the PPE, the linear ghost surface, the
-    corrected gradient and gamma 0: after 100 steps (0.05 s) every region moves at well under
-    1 mm/s (the kappa ghost with the kernel gradient: 19 mm/s, its top corners 106)."""
+    ghost gradient and gamma 0: after 400 steps (0.2 s) it moves at well under 1 mm/s (rms
+    0.04 mm/s; the kappa ghost with the kernel gradient: 22 mm/s, its top corners 141)."""
     from parmps.config import load_case, replace_case
     from parmps.solver import Simulation
     from tests_helpers import CASES
-    mps = {"gamma": 0.0, "gradient": "corrected", "divergence": "kernel",
+    mps = {"gamma": 0.0, "gradient": "ghost", "divergence": "kernel",
            "compressibility": 0.0, "free_surface": "linear", "kernel": "c1",
            "wall_pressure": "neumann"}
     case = replace_case(load_case(f"{CASES}/still_water.toml"), mps=mps)
     sim = Simulation(case, comm_self)
     sim.initialise()
-    for _ in range(100):
+    for _ in range(400):
         sim.step()
     P = sim.parts
     f = P["kind"] == FLUID
