@@ -35,6 +35,7 @@ import numpy as np
 
 from .geometry import BODY, BODY_DUMMY, DUMMY, FLUID, WALL
 from .kernel import w as _w
+from .operators import sort_row
 
 #: For each kind code, the kind its extrapolation row reads (-1: a Laplacian row).
 SOURCE_OF = np.array([-1 if k == FLUID else FLUID if k in (WALL, BODY)
@@ -129,25 +130,10 @@ def extrapolation_rows(x, kind, grow, solved, indptr, indices, re_of, q_of, scal
             for a in range(start + 1, pos):
                 vals[a] *= scale / sw
             b[e] = scale * sb / sw
-        _sort_row(cols, vals, start, pos)
+        sort_row(cols, vals, start, pos)
         e += 1
         ip[e] = pos
     return ip, cols[:pos].copy(), vals[:pos].copy(), b, take
-
-
-@numba.njit(cache=True)
-def _sort_row(cols, vals, start, stop):
-    """Insertion sort of one CSR row by column (rows arrive nearly sorted)."""
-    for a in range(start + 1, stop):
-        ck = cols[a]
-        vk = vals[a]
-        c = a - 1
-        while c >= start and cols[c] > ck:
-            cols[c + 1] = cols[c]
-            vals[c + 1] = vals[c]
-            c -= 1
-        cols[c + 1] = ck
-        vals[c + 1] = vk
 
 
 @numba.njit(cache=True)

@@ -353,19 +353,26 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                     diag += ghost_kappa * miss
             vals[start] = diag
             div[i] = 2.0 / n0 * sd
-            for a in range(start + 1, pos):
-                ck = cols[a]
-                vk = vals[a]
-                b = a - 1
-                while b >= start and cols[b] > ck:
-                    cols[b + 1] = cols[b]
-                    vals[b + 1] = vals[b]
-                    b -= 1
-                cols[b + 1] = ck
-                vals[b + 1] = vk
+            sort_row(cols, vals, start, pos)
         r += 1
         ip[r] = pos
     return ip, cols[:pos].copy(), vals[:pos].copy(), div
+
+
+@numba.njit(cache=True)
+def sort_row(cols, vals, start, stop):
+    """Insertion sort of one CSR row by column, in place (rows arrive nearly sorted because
+    particles are kept in spatial order)."""
+    for a in range(start + 1, stop):
+        ck = cols[a]
+        vk = vals[a]
+        c = a - 1
+        while c >= start and cols[c] > ck:
+            cols[c + 1] = cols[c]
+            vals[c + 1] = vals[c]
+            c -= 1
+        cols[c + 1] = ck
+        vals[c + 1] = vk
 
 
 @numba.njit(cache=True)
