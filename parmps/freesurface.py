@@ -116,6 +116,15 @@ def linear_ghost_table(re_over_l0: float, laplacian: str, kc: float = 0.0) -> np
     return np.array(knots).T.copy()
 
 
+@lru_cache(maxsize=16)
+def ghost_knots(re_over_l0: float, laplacian: str, l0: float,
+                kc: float = 0.0) -> tuple[float, np.ndarray]:
+    """(full lattice sum of the pair weight, ``linear_ghost_table`` with d in metres) at
+    spacing l0: what ``operators.ppe_rows`` and ``gradient_ghost`` read, derived once."""
+    table = linear_ghost_table(re_over_l0, laplacian, kc) / np.array([[1.0], [l0]])
+    return full_sum(re_over_l0, laplacian, l0, kc), table
+
+
 def gradient_ghost(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: np.ndarray,
                    lc, n_rows: int) -> np.ndarray:
     """The kernel gradient (``operators.gradient_kernel``, p_min reference) with the neighbours
@@ -132,10 +141,8 @@ def gradient_ghost(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: np
     half of it (still water's top row falls at g / 2) and the renormalised one doubles its
     noise; the kernel gradient wherever the support is full."""
     g = gradient_kernel(x, p, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc)
-    re_over_l0 = lc.re_n / lc.l0
-    table = linear_ghost_table(re_over_l0, "kernel", lc.kc) / np.array([[1.0], [lc.l0]])
-    _add_ghosts(g, x, p, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc,
-                full_sum(re_over_l0, "kernel", lc.l0, lc.kc), table)
+    full, table = ghost_knots(lc.re_n / lc.l0, "kernel", lc.l0, lc.kc)
+    _add_ghosts(g, x, p, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc, full, table)
     return g
 
 

@@ -38,7 +38,7 @@ from . import operators as op
 from .body import RigidBody, make_body
 from .config import Case, case_dir, ppe_options, reference_speed
 from .decomp import Decomposition
-from .freesurface import full_sum, ghost_weight, linear_ghost_table
+from .freesurface import full_sum, ghost_knots, ghost_weight
 from .geometry import BODY, FLUID, WALL, build_particles
 from .kernel import KERNEL_TANGENT, lattice_constants
 from .neighbors import cell_order, neighbor_lists, subset_lists
@@ -165,13 +165,14 @@ class Simulation:
         self.ghost_surface = m.free_surface in ("ghost", "linear")
         # (full lattice sum of the PPE's pair weight, ghost weight kappa); (0, 1): no ghosts
         self.ghost = (0.0, 1.0)
-        self.ghost_table = None         # knots (m, 1 / d) of the linear ghost
-        if self.ghost_surface:
+        self.ghost_table = None         # knots (m, 1 / d) of the linear ghost (no kappa)
+        if m.free_surface == "ghost":
             self.ghost = (full_sum(m.re_laplacian, m.laplacian, self.l0, self.lc.kc),
                           ghost_weight(m.re_laplacian, m.laplacian, self.lc.kc))
-        if m.free_surface == "linear":
-            self.ghost_table = linear_ghost_table(m.re_laplacian, m.laplacian, self.lc.kc) \
-                / np.array([[1.0], [self.l0]])
+        elif m.free_surface == "linear":
+            full, self.ghost_table = ghost_knots(m.re_laplacian, m.laplacian, self.l0,
+                                                 self.lc.kc)
+            self.ghost = (full, 1.0)
         self.shifting = m.shifting > 0
         self.diffusion = DIFFUSION[m.shifting_form]
         self.c0 = concentration_norm(self.l0, self.lc.re_n)
