@@ -147,8 +147,9 @@ def gradient_ghost(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: np
 
 
 @numba.njit(cache=True)
-def _add_ghosts(g, x, p, indptr, indices, re, m0, n_rows, kc, full, table):
-    """The ghosts' terms of ``gradient_ghost``, added to the kernel gradient g in place."""
+def _add_ghosts(g, x, p, indptr, indices, re, m0, n_rows, kc, full, table, selfref=False):
+    """The ghosts' terms of ``gradient_ghost``, added to the kernel gradient g in place.  With
+    ``selfref`` g has the reference p^_i = p_i (``consistent.gradient_consistent``)."""
     for i in range(n_rows):
         q = p[i]                            # the kernel gradient's reference, p^_i
         pres = 0.0
@@ -164,7 +165,8 @@ def _add_ghosts(g, x, p, indptr, indices, re, m0, n_rows, kc, full, table):
             r = np.hypot(dx, dy)
             if r >= re or r <= 0.0:
                 continue
-            q = min(q, p[j])
+            if not selfref:
+                q = min(q, p[j])
             c = _dw(r, re, kc) / r
             pres += c
             sx += c * dx

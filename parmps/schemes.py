@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import operators as op
+from .consistent import gradient_consistent
 from .freesurface import gradient_ghost
 
 
@@ -102,6 +103,15 @@ for _name, _loop, _weights, _doc in (
                         "hydrostatic field up to the surface)")
 def _gradient_ghost(x, p, sp, si, lc, n_rows, *_):
     return gradient_ghost(x, p, sp, si, lc, n_rows)
+
+
+@GRADIENTS.register("consistent", weights="kernel", radius="re_n",
+                    doc="renormalised self-referenced kernel gradient, exact for linear fields "
+                        "on any arrangement, with the p_min repulsion of the pressure less its "
+                        "linear part and the linear ghosts at the surface (parmps.consistent: "
+                        "still water's position stiffness no longer grows)")
+def _gradient_consistent(x, p, sp, si, lc, n_rows, *_):
+    return gradient_consistent(x, p, sp, si, lc, n_rows)
 
 
 @DIVERGENCES.register("laplacian", weights="mps", radius="re_lap",

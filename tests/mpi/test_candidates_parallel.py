@@ -1,7 +1,8 @@
 """The issue #14 candidates (particle shifting, ECS source, relaxation time; the Neumann,
 free-slip wall, after the solve or inside the PPE; the ghost free surface with the kernel
 Laplacian) give the same wedge on 2 ranks as serially: the shift reads halo positions,
-velocities and surface flags, the wall models halo pressures and velocities; a reused
+velocities and surface flags, the wall models and the consistent gradient halo pressures and
+velocities; a reused
 preconditioner maps rows across ranks after migration."""
 import numpy as np
 import pytest
@@ -53,9 +54,15 @@ kernel = "c1"
 """
 
 
-@pytest.mark.parametrize("mps,reuse", [(MPS, 1), (WALLS, 1), (GHOST, 1), (IN_PPE, 1), ("", 4)],
+# the consistent gradient: its renormalisation and residual repulsion read halo pressures
+CONSISTENT = IN_PPE.replace('"ghost"', '"linear"').replace('gradient = "kernel"',
+                                                         'gradient = "consistent"')
+
+
+@pytest.mark.parametrize("mps,reuse", [(MPS, 1), (WALLS, 1), (GHOST, 1), (IN_PPE, 1),
+                                       (CONSISTENT, 1), ("", 4)],
                          ids=["shifting+ecs", "neumann+slip", "ghost+kernel_laplacian",
-                              "walls_in_ppe+ghost+c1", "amg_reuse"])
+                              "walls_in_ppe+ghost+c1", "consistent+linear", "amg_reuse"])
 def test_candidates_match_serial(mps, reuse):
     case = parse_case(small_wedge_toml(45.0, t_end=0.02, extra=mps).replace(
         "[output]", "[solver]\nrtol = 1e-12\nmax_it = 2000\n[output]"))

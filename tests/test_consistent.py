@@ -1,0 +1,114 @@
+"""[mps] gradient = "consistent" (parmps.consistent) and the linearised still-water step
+(parmps.linearise, scripts/still_water_modes.py)."""
+import importlib.util
+import os
+
+import numpy as np
+import pytest
+
+from parmps.consistent import gradient_consistent
+from parmps.freesurface import gradient_ghost
+from parmps.kernel import KERNEL_TANGENT, lattice_constants
+from parmps.neighbors import neighbor_lists
+
+L0 = 0.01
+RHO_G = 9810.0
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _half_plane(jitter: float, seed: int = 5, nx: int = 31, ny: int = 12):
+    """A lattice half-plane, top row at y = 0, positions moved by up to jitter l0 below the
+    top three rows (the surface rows stay on the lattice)."""
+    ii, jj = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    x = np.stack([ii.ravel(), -jj.ravel()], axis=1) * L0
+    deep = jj.ravel() >= 3
+    rng = np.random.default_rng(seed)
+    x[deep] += rng.uniform(-jitter, jitter, (deep.sum(), 2)) * L0
+    middle = (ii.ravel() >= 4) & (ii.ravel() <= nx - 5) & (jj.ravel() <= ny - 4)
+    return x, middle, jj.ravel()
+
+
+@pytest.mark.parametrize("kernel_shape", ["paper", "c1"])
+def test_consistent_gradient_is_exact_for_linear_fields_on_a_moved_arrangement(kernel_shape):
+    """Below the surface rows the particles are moved by up to 0.15 l0: every row the surface
+    fade leaves renormalised (missing fraction up to a flat surface's second row's: 78 % of
+    them here) reads any linear field's gradient exactly, where the ghost gradient errs by
+    more than 1 % (that error is the position-dependent force that makes still water
+    unstable); and the hydrostatic field of a flat surface is exact in every row up to the
+    surface."""
+    from parmps.consistent import renormalise
+    from parmps.freesurface import ghost_knots
+
+    c = lattice_constants(L0, kc=KERNEL_TANGENT[kernel_shape])
+    x, middle, row = _half_plane(0.15)
+    n = len(x)
+    ip, ind = neighbor_lists(x, n, c.re_n + 0.1 * L0)
+    full, table = ghost_knots(c.re_n / L0, "kernel", L0, c.kc)
+    w = renormalise(np.zeros((n, 2)), x, ip, ind, c.re_n, c.m0, n, c.kc, full, table[0][1],
+                    0.5 * table[0][-1])
+    inside = middle & (row >= 6)
+    exact = inside & (w == 1.0)
+    assert exact.sum() > 0.7 * inside.sum()
+    for grad in ([3.0e3, -1.2e4], [-7.0e3, 2.0e3]):
+        p = 5.0e4 + x @ np.array(grad)
+        g = gradient_consistent(x, p, ip, ind, c, n)
+        np.testing.assert_allclose(g[exact], np.tile(grad, (exact.sum(), 1)),
+                                   atol=1e-9 * np.abs(grad).max())
+        err = np.abs(gradient_ghost(x, p, ip, ind, c, n)[exact] - grad).max()
+        assert err > 0.01 * np.abs(grad).max()
+    x, middle, row = _half_plane(0.0)
+    ip, ind = neighbor_lists(x, n, c.re_n + 0.1 * L0)
+    p = RHO_G * (0.5 * L0 - x[:, 1])
+    g = gradient_consistent(x, p, ip, ind, c, n)
+    np.testing.assert_allclose(g[middle], np.tile([0.0, -RHO_G], (middle.sum(), 1)),
+                               atol=1e-9 * RHO_G)
+
+
+def test_residual_repulsion_pushes_a_crowding_particle_back_only_under_a_curved_pressure():
+    """The p_min repulsion of the pressure less its linear part: a particle moved 0.2 l0 towards
+    its upper neighbour, under a pressure peaked at it (p = p0 - A (y - y_i)^2), gets a gradient
+    increment towards the crowded side (the force -grad p / rho pushes it back); under a linear
+    field of the same size, none."""
+    from parmps.consistent import residual_repulsion
+    from parmps.freesurface import ghost_knots
+
+    c = lattice_constants(L0)
+    x, middle, row = _half_plane(0.0)
+    n = len(x)
+    i = np.flatnonzero(middle & (row == 6))[5]
+    x[i, 1] += 0.2 * L0
+    ip, ind = neighbor_lists(x, n, c.re_n + 0.1 * L0)
+    full, table = ghost_knots(c.re_n / L0, "kernel", L0, c.kc)
+    for p, pushed in ((2.0e4 - 1.0e7 * (x[:, 1] - x[i, 1]) ** 2, True),
+                      (2.0e4 + 1.0e5 * x[:, 1], False)):
+        g0 = gradient_consistent(x, p, ip, ind, c, n)
+        g = g0.copy()
+        residual_repulsion(g, np.ones(n), x, p, ip, ind, c.re_n, c.m0, n, c.kc)
+        inc = g[i] - g0[i]              # a second pass: the repulsion of the result again
+        if pushed:
+            assert inc[1] > 0.05 * 1.0e7 * L0 ** 2 / L0
+        else:
+            assert np.abs(inc).max() < 1e-9 * 1.0e5
+
+
+def _still_water_modes():
+    spec = importlib.util.spec_from_file_location(
+        "still_water_modes", os.path.join(ROOT, "scripts", "still_water_modes.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_still_water_linearised_step_is_nearly_neutral_with_the_consistent_gradient():
+    """Still water, 10 x 8 particles, NLG (Neumann walls, linear ghosts, gamma 0): the
+    linearised step has modes growing at about sqrt(g / l0) (28 1/s measured; > 15 1/s),
+    the same with g / 4 at half the rate; with the consistent gradient the fastest is below
+    5 1/s (3.3 measured), e-folding in 0.3 s instead of 0.035 s."""
+    sw = _still_water_modes()
+    nlg = sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81, {}), 0.01)[0][0]
+    quarter = sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81 / 4, {}), 0.01)[0][0]
+    consistent = sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81,
+                                   {"gradient": "consistent"}), 0.01)[0][0]
+    assert nlg > 15.0
+    assert 0.4 < quarter / nlg < 0.7
+    assert consistent < 5.0
