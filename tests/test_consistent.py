@@ -103,7 +103,7 @@ def test_still_water_linearised_step_is_nearly_neutral_with_the_consistent_gradi
     """Still water, 10 x 8 particles, NLG (Neumann walls, linear ghosts, gamma 0): the
     linearised step has modes growing at about sqrt(g / l0) (28 1/s measured; > 15 1/s),
     the same with g / 4 at half the rate; with the consistent gradient the fastest is below
-    5 1/s (3.3 measured), e-folding in 0.3 s instead of 0.035 s."""
+    5 1/s (3.7 measured), e-folding in 0.3 s instead of 0.035 s."""
     sw = _still_water_modes()
     nlg = sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81, {}), 0.01)[0][0]
     quarter = sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81 / 4, {}), 0.01)[0][0]
