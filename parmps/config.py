@@ -134,7 +134,12 @@ class MPS:
                            "Oka), the paper's (p_i + p_j) form (eq. 4), or (p_j - p_min) with "
                            "kernel-derivative weights |W'| (with divergence = \"kernel\": "
                            "stable at any dt, noisier force), or that renormalised "
-                           "(\"corrected\": exact for hydrostatics up to a flat surface)")
+                           "(\"corrected\": exact for hydrostatics up to a flat surface), or "
+                           "with the linear ghosts of free_surface = \"linear\" (\"ghost\"), "
+                           "or renormalised with the self reference, the ghosts at the "
+                           "surface and the p_min repulsion of the pressure less its linear "
+                           "part (\"consistent\": exact for linear fields, still water's "
+                           "position stiffness gone; parmps.consistent)")
     gamma: float = _f(0.05, lo=0.0, hi=1.0,
                       doc="weight of the density term in the mixed PPE source (Lee et al. "
                           "2011: 0.01-0.05)")
