@@ -50,20 +50,22 @@ def gradient_consistent(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indice
     # renormalised up to the missing fraction of a flat surface's second row (a moved
     # arrangement inside the water misses about as much), linear ghosts from half the top
     # row's: renormalising the top rows does not see p = 0 beyond them (526 1/s in still water)
-    w = renormalise(g, x, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc, full,
-                    table[0][1], 0.5 * table[0][-1])
+    w, s = renormalise(g, x, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc, full,
+                       table[0][1], 0.5 * table[0][-1])
     g = w[:, None] * g + (1.0 - w[:, None]) * ghost
-    residual_repulsion(g, w, x, p, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc)
+    residual_repulsion(g, w, s, x, p, indptr, indices, lc.re_n, lc.m0, n_rows)
     return g
 
 
 @numba.njit(cache=True)
 def renormalise(g, x, indptr, indices, re, m0, n_rows, kc, full, lo, hi):
     """g_i <- (m0 / D) M_i^-1 g_i in place (2D), M_i = sum_j |W'| / r r_ij (x) r_ij over the
-    neighbours within re; returns the weight w_i of that row's renormalised value: 1 up to
-    the missing fraction lo, 0 from hi (g_i left as it is), linear between; the missing
-    fraction is max(0, full - sum_j |W'| / r) / full."""
+    neighbours within re; returns (w, S): the weight w_i of that row's renormalised value, 1
+    up to the missing fraction lo, 0 from hi (g_i left as it is), linear between (the
+    missing fraction is max(0, full - sum_j |W'| / r) / full), and the first moment
+    S_i = sum_j |W'| / r r_ij over the same neighbours (``residual_repulsion``'s)."""
     w = np.zeros(n_rows)
+    s = np.zeros((n_rows, 2))
     for i in range(n_rows):
         present = 0.0
         mxx = 0.0
@@ -77,6 +79,8 @@ def renormalise(g, x, indptr, indices, re, m0, n_rows, kc, full, lo, hi):
                 continue
             c = _dw(r, re, kc) / r
             present += c
+            s[i, 0] += c * dx
+            s[i, 1] += c * dy
             mxx += c * dx * dx
             mxy += c * dx * dy
             myy += c * dy * dy
@@ -87,19 +91,17 @@ def renormalise(g, x, indptr, indices, re, m0, n_rows, kc, full, lo, hi):
             gx, gy = g[i, 0], g[i, 1]
             g[i, 0] = h * (myy * gx - mxy * gy)
             g[i, 1] = h * (-mxy * gx + mxx * gy)
-    return w
+    return w, s
 
 
 @numba.njit(cache=True)
-def residual_repulsion(g, w, x, p, indptr, indices, re, m0, n_rows, kc):
+def residual_repulsion(g, w, s, x, p, indptr, indices, re, m0, n_rows):
     """g_i += w_i (D / m0) (p_i - q_i) S_i in place, q_i = min(p_i, min_j p_j - g_i . r_ij)
-    over the neighbours within re (2D)."""
+    over the neighbours within re, S_i the first moment from ``renormalise`` (2D)."""
     for i in range(n_rows):
         if w[i] <= 0.0:
             continue
         q = p[i]
-        sx = 0.0
-        sy = 0.0
         for k in range(indptr[i], indptr[i + 1]):
             j = indices[k]
             dx, dy = op._offset(x, i, j)
@@ -107,9 +109,6 @@ def residual_repulsion(g, w, x, p, indptr, indices, re, m0, n_rows, kc):
             if r >= re or r <= 0.0:
                 continue
             q = min(q, p[j] - g[i, 0] * dx - g[i, 1] * dy)
-            c = _dw(r, re, kc) / r
-            sx += c * dx
-            sy += c * dy
         f = w[i] * 2.0 / m0 * (p[i] - q)
-        g[i, 0] += f * sx
-        g[i, 1] += f * sy
+        g[i, 0] += f * s[i, 0]
+        g[i, 1] += f * s[i, 1]
