@@ -36,79 +36,104 @@ import numba
 import numpy as np
 
 from . import operators as op
-from .freesurface import _add_ghosts, ghost_knots
+from .freesurface import ghost_knots
 from .kernel import dw as _dw
 
 
 def gradient_consistent(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: np.ndarray,
                         lc, n_rows: int) -> np.ndarray:
     """The consistent gradient of the module docstring for rows 0 .. n_rows - 1, (n_rows, 2)."""
-    g = op._gradient(x, p, indptr, indices, lc.re_n, lc.m0, n_rows, True, op._REF_SELF, lc.kc)
+    return consistent_rows(x, p, indptr, indices, lc, n_rows)[0]
+
+
+def consistent_rows(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: np.ndarray,
+                    lc, n_rows: int, repulsion: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """(gradient, w): the consistent gradient and each row's renormalised weight w_i (1: exact
+    for linear fields; 0: the linear ghosts); ``repulsion`` False leaves the residual p_min
+    repulsion out (for its test)."""
     full, table = ghost_knots(lc.re_n / lc.l0, "kernel", lc.l0, lc.kc)
-    ghost = g.copy()
-    _add_ghosts(ghost, x, p, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc, full, table, True)
     # renormalised up to the missing fraction of a flat surface's second row (a moved
     # arrangement inside the water misses about as much), linear ghosts from half the top
     # row's: renormalising the top rows does not see p = 0 beyond them (526 1/s in still water)
-    w, s = renormalise(g, x, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc, full,
-                       table[0][1], 0.5 * table[0][-1])
-    g = w[:, None] * g + (1.0 - w[:, None]) * ghost
-    residual_repulsion(g, w, s, x, p, indptr, indices, lc.re_n, lc.m0, n_rows)
-    return g
+    return _consistent(x, p, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc, full, table,
+                       table[0][1], 0.5 * table[0][-1], repulsion)
 
 
 @numba.njit(cache=True)
-def renormalise(g, x, indptr, indices, re, m0, n_rows, kc, full, lo, hi):
-    """g_i <- (m0 / D) M_i^-1 g_i in place (2D), M_i = sum_j |W'| / r r_ij (x) r_ij over the
-    neighbours within re; returns (w, S): the weight w_i of that row's renormalised value, 1
-    up to the missing fraction lo, 0 from hi (g_i left as it is), linear between (the
-    missing fraction is max(0, full - sum_j |W'| / r) / full), and the first moment
-    S_i = sum_j |W'| / r r_ij over the same neighbours (``residual_repulsion``'s)."""
+def _consistent(x, p, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, repulsion):
+    """Two passes over each row's neighbours within re (2D, c = |W'| / r):
+
+    1. g = (D / m0) sum_j c (p_j - p_i) r_ij, the missing fraction max(0, full - sum_j c) /
+       full, S_i = sum_j c r_ij and M_i = sum_j c r_ij (x) r_ij; from these the renormalised
+       value (m0 / D) M_i^-1 g with weight w_i (1 up to the missing fraction lo, 0 from hi,
+       linear between) and the linear ghosts' value g + (D / m0) [-(p_i / d_i) (M0 - M_i) n_i]
+       (``freesurface.gradient_ghost`` with the self reference), blended;
+    2. where w_i > 0, g_i += w_i (D / m0) (p_i - q_i) S_i, q_i = min(p_i, min_j p_j - g_i . r_ij).
+    """
+    out = np.zeros((n_rows, 2))
     w = np.zeros(n_rows)
-    s = np.zeros((n_rows, 2))
+    re2 = re * re
     for i in range(n_rows):
+        gx = 0.0
+        gy = 0.0
         present = 0.0
+        sx = 0.0
+        sy = 0.0
         mxx = 0.0
         mxy = 0.0
         myy = 0.0
         for k in range(indptr[i], indptr[i + 1]):
             j = indices[k]
             dx, dy = op._offset(x, i, j)
-            r = np.hypot(dx, dy)
-            if r >= re or r <= 0.0:
+            r2 = dx * dx + dy * dy
+            if r2 >= re2 or r2 <= 0.0:
                 continue
+            r = np.sqrt(r2)
             c = _dw(r, re, kc) / r
+            dp = c * (p[j] - p[i])
+            gx += dp * dx
+            gy += dp * dy
             present += c
-            s[i, 0] += c * dx
-            s[i, 1] += c * dy
+            sx += c * dx
+            sy += c * dy
             mxx += c * dx * dx
             mxy += c * dx * dy
             myy += c * dy * dy
+        gx *= 2.0 / m0
+        gy *= 2.0 / m0
+        # the linear ghosts where the support is cut (the self reference: no S_i term)
+        hx, hy = gx, gy
+        ss = np.hypot(sx, sy)
+        if present < full and ss > 0.0:
+            nx = -sx / ss
+            ny = -sy / ss
+            f = -2.0 / m0 * p[i] * np.interp((full - present) / full, table[0], table[1])
+            hx += f * ((0.5 * m0 - mxx) * nx - mxy * ny)    # the ghosts' moment M0 - M_i
+            hy += f * (-mxy * nx + (0.5 * m0 - myy) * ny)
         miss = max(full - present, 0.0) / full
-        w[i] = 1.0 - min(max((miss - lo) / (hi - lo), 0.0), 1.0)
-        if w[i] > 0.0:
-            h = 0.5 * m0 / (mxx * myy - mxy * mxy)
-            gx, gy = g[i, 0], g[i, 1]
-            g[i, 0] = h * (myy * gx - mxy * gy)
-            g[i, 1] = h * (-mxy * gx + mxx * gy)
-    return w, s
-
-
-@numba.njit(cache=True)
-def residual_repulsion(g, w, s, x, p, indptr, indices, re, m0, n_rows):
-    """g_i += w_i (D / m0) (p_i - q_i) S_i in place, q_i = min(p_i, min_j p_j - g_i . r_ij)
-    over the neighbours within re, S_i the first moment from ``renormalise`` (2D)."""
-    for i in range(n_rows):
-        if w[i] <= 0.0:
+        wi = 1.0 - min(max((miss - lo) / (hi - lo), 0.0), 1.0)
+        w[i] = wi
+        if wi <= 0.0:
+            out[i, 0] = hx
+            out[i, 1] = hy
             continue
-        q = p[i]
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            dx, dy = op._offset(x, i, j)
-            r = np.hypot(dx, dy)
-            if r >= re or r <= 0.0:
-                continue
-            q = min(q, p[j] - g[i, 0] * dx - g[i, 1] * dy)
-        f = w[i] * 2.0 / m0 * (p[i] - q)
-        g[i, 0] += f * s[i, 0]
-        g[i, 1] += f * s[i, 1]
+        h = 0.5 * m0 / (mxx * myy - mxy * mxy)
+        rx = h * (myy * gx - mxy * gy)
+        ry = h * (-mxy * gx + mxx * gy)
+        ox = wi * rx + (1.0 - wi) * hx
+        oy = wi * ry + (1.0 - wi) * hy
+        if repulsion:
+            q = p[i]
+            for k in range(indptr[i], indptr[i + 1]):
+                j = indices[k]
+                dx, dy = op._offset(x, i, j)
+                r2 = dx * dx + dy * dy
+                if r2 >= re2 or r2 <= 0.0:
+                    continue
+                q = min(q, p[j] - ox * dx - oy * dy)
+            f = wi * 2.0 / m0 * (p[i] - q)
+            ox += f * sx
+            oy += f * sy
+        out[i, 0] = ox
+        out[i, 1] = oy
+    return out, w

@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from parmps.consistent import gradient_consistent
+from parmps.consistent import consistent_rows, gradient_consistent
 from parmps.freesurface import gradient_ghost
 from parmps.kernel import KERNEL_TANGENT, lattice_constants
 from parmps.neighbors import neighbor_lists
@@ -36,16 +36,11 @@ def test_consistent_gradient_is_exact_for_linear_fields_on_a_moved_arrangement(k
     more than 1 % (that error is the position-dependent force that makes still water
     unstable); and the hydrostatic field of a flat surface is exact in every row up to the
     surface."""
-    from parmps.consistent import renormalise
-    from parmps.freesurface import ghost_knots
-
     c = lattice_constants(L0, kc=KERNEL_TANGENT[kernel_shape])
     x, middle, row = _half_plane(0.15)
     n = len(x)
     ip, ind = neighbor_lists(x, n, c.re_n + 0.1 * L0)
-    full, table = ghost_knots(c.re_n / L0, "kernel", L0, c.kc)
-    w, _ = renormalise(np.zeros((n, 2)), x, ip, ind, c.re_n, c.m0, n, c.kc, full, table[0][1],
-                       0.5 * table[0][-1])
+    w = consistent_rows(x, np.zeros(n), ip, ind, c, n)[1]
     inside = middle & (row >= 6)
     exact = inside & (w == 1.0)
     assert exact.sum() > 0.7 * inside.sum()
@@ -69,24 +64,16 @@ def test_residual_repulsion_pushes_a_crowding_particle_back_only_under_a_curved_
     its upper neighbour, under a pressure peaked at it (p = p0 - A (y - y_i)^2), gets a gradient
     increment towards the crowded side (the force -grad p / rho pushes it back); under a linear
     field of the same size, none."""
-    from parmps.consistent import renormalise, residual_repulsion
-    from parmps.freesurface import ghost_knots
-
     c = lattice_constants(L0)
     x, middle, row = _half_plane(0.0)
     n = len(x)
     i = np.flatnonzero(middle & (row == 6))[5]
     x[i, 1] += 0.2 * L0
     ip, ind = neighbor_lists(x, n, c.re_n + 0.1 * L0)
-    full, table = ghost_knots(c.re_n / L0, "kernel", L0, c.kc)
-    _, s = renormalise(np.zeros((n, 2)), x, ip, ind, c.re_n, c.m0, n, c.kc, full, table[0][1],
-                       0.5 * table[0][-1])
     for p, pushed in ((2.0e4 - 1.0e7 * (x[:, 1] - x[i, 1]) ** 2, True),
                       (2.0e4 + 1.0e5 * x[:, 1], False)):
-        g0 = gradient_consistent(x, p, ip, ind, c, n)
-        g = g0.copy()
-        residual_repulsion(g, np.ones(n), s, x, p, ip, ind, c.re_n, c.m0, n)
-        inc = g[i] - g0[i]              # a second pass: the repulsion of the result again
+        inc = (consistent_rows(x, p, ip, ind, c, n)[0][i]
+               - consistent_rows(x, p, ip, ind, c, n, repulsion=False)[0][i])
         if pushed:
             assert inc[1] > 0.05 * 1.0e7 * L0 ** 2 / L0
         else:
