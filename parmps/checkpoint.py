@@ -31,7 +31,10 @@ def checkpoint_path(output: str) -> str:
 
 def write_checkpoint(path: str, parts: dict[str, np.ndarray], step: int, t: float,
                      body_ref: np.ndarray, body_vel: np.ndarray, case_text: str,
-                     nprocs: int) -> None:
+                     nprocs: int, body_acc: np.ndarray | None = None) -> None:
+    """Write the state to ``path`` atomically; ``body_acc`` is the body's last acceleration
+    (the Neumann walls' condition of the next step reads it)."""
+    acc = np.zeros(2) if body_acc is None else np.asarray(body_acc, float)
     tmp = path + ".tmp"
     require_space(path, sum(np.asarray(parts[k]).nbytes for k in FIELDS))
     try:
@@ -39,10 +42,10 @@ def write_checkpoint(path: str, parts: dict[str, np.ndarray], step: int, t: floa
             for k in FIELDS:
                 f.create_dataset(k, data=parts[k], fletcher32=True, chunks=True)
             f.attrs.update({"step": step, "time": t, "body_ref": body_ref,
-                            "body_vel": body_vel, "case_toml": case_text, "nprocs": nprocs,
-                            "parmps_version": __version__,
+                            "body_vel": body_vel, "body_acc": acc, "case_toml": case_text,
+                            "nprocs": nprocs, "parmps_version": __version__,
                             "state_sha256": _digest(step, t, body_ref, body_vel, case_text,
-                                                    nprocs)})
+                                                    nprocs, acc)})
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):      # a partial file must not linger (disk full, ...)
@@ -64,6 +67,9 @@ def read_checkpoint(path: str) -> dict:
                      "step": int(f.attrs["step"]), "time": float(f.attrs["time"]),
                      "body_ref": np.array(f.attrs["body_ref"], float),
                      "body_vel": np.array(f.attrs["body_vel"], float),
+                     # absent in checkpoints written before it was kept (then not digested)
+                     "body_acc": (np.array(f.attrs["body_acc"], float)
+                                  if "body_acc" in f.attrs else None),
                      "case_toml": str(f.attrs["case_toml"]), "nprocs": int(f.attrs["nprocs"])}
             stored = f.attrs.get("state_sha256")
             if isinstance(stored, bytes):
@@ -75,7 +81,8 @@ def read_checkpoint(path: str) -> dict:
                         f"({one_line(exc)})") from None
     if stored is not None and stored != _digest(state["step"], state["time"],
                                                 state["body_ref"], state["body_vel"],
-                                                state["case_toml"], state["nprocs"]):
+                                                state["case_toml"], state["nprocs"],
+                                                state["body_acc"]):
         raise CaseError(f"--restart {path}: damaged checkpoint (step, time, body state or case "
                         "text do not match their checksum)")
     problem = _state_problem(state)
@@ -84,12 +91,15 @@ def read_checkpoint(path: str) -> dict:
     return state
 
 
-def _digest(step: int, t: float, body_ref, body_vel, case_text: str, nprocs: int) -> str:
+def _digest(step: int, t: float, body_ref, body_vel, case_text: str, nprocs: int,
+            body_acc=None) -> str:
     """SHA-256 of the attributes (the datasets carry HDF5's own Fletcher-32 checksums)."""
     h = hashlib.sha256()
     h.update(np.array([step, nprocs], np.int64).tobytes())
     h.update(np.array([t, *np.asarray(body_ref, float), *np.asarray(body_vel, float)]).tobytes())
     h.update(case_text.encode("utf-8"))
+    if body_acc is not None:
+        h.update(np.asarray(body_acc, float).tobytes())
     return h.hexdigest()
 
 
@@ -103,7 +113,9 @@ def _state_problem(state: dict) -> str:
     for k in ("x", "u", "p", "an"):
         if not np.isfinite(P[k]).all():
             return f"non-finite values in {k}"
+    acc = state.get("body_acc")
     if not (np.isfinite(state["body_ref"]).all() and np.isfinite(state["body_vel"]).all()
+            and (acc is None or np.isfinite(acc).all())
             and np.isfinite(state["time"]) and state["step"] >= 0):
         return "non-finite body state, time or step"
     if n == 0 or (np.diff(P["gid"]) <= 0).any():

@@ -85,7 +85,7 @@ def run_case(case: Case, comm, output: str, log: Log, restart: dict | None = Non
         sim.initialise()
     else:
         sim.set_state(restart["parts"], restart["step"], restart["time"], restart["body_ref"],
-                      restart["body_vel"])
+                      restart["body_vel"], restart.get("body_acc"))
     counts = sim.global_counts()
     n_steps = int(round(case.time.t_end / case.time.dt))
     w = _Writer(comm.Get_rank())
@@ -219,7 +219,7 @@ def _checkpoint(sim: Simulation, path: str, w: _Writer) -> None:
     if w.out is not None:
         w.call(w.out.flush)          # the output holds at least what the checkpoint does
         w.call(write_checkpoint, path, parts, sim.step_no, sim.t, sim.body_ref, sim.body_vel,
-               sim.case.text, sim.decomp.size)
+               sim.case.text, sim.decomp.size, sim.body.acceleration)
     # a run restarted from here starts with a fresh preconditioner: so does this one
     sim.ppe.invalidate()
 

@@ -259,10 +259,12 @@ class Simulation:
         return n
 
     def set_state(self, parts: dict[str, np.ndarray], step: int, t: float, body_ref: np.ndarray,
-                  body_vel: np.ndarray) -> None:
-        """Adopt a global state (e.g. from a checkpoint) held identically on every rank."""
+                  body_vel: np.ndarray, body_acc: np.ndarray | None = None) -> None:
+        """Adopt a global state (e.g. from a checkpoint) held identically on every rank;
+        ``body_acc`` the body's last acceleration (None: zero)."""
         self.step_no, self.t = step, t
         self.body_ref, self.body_vel = np.array(body_ref, float), np.array(body_vel, float)
+        self.body.acceleration = np.zeros(2) if body_acc is None else np.array(body_acc, float)
         self._adopt(parts)
 
     def _ppe_weight(self, kind: np.ndarray) -> np.ndarray:
