@@ -18,7 +18,8 @@ from .errors import CaseError
 from .schemes import DIVERGENCES, GRADIENTS, SOURCES
 from .shifting import DIFFUSION
 
-__all__ = ["Case", "CaseError", "case_warnings", "load_case", "parse_case", "replace_case"]
+__all__ = ["Case", "CaseError", "MPS", "SCHEMES", "case_warnings", "load_case", "mps_scheme",
+           "parse_case", "replace_case"]
 
 
 def _f(default: Any = MISSING, *, lo: float | None = None, hi: float | None = None,
@@ -120,7 +121,17 @@ class MPS:
     re_density: float = _f(2.1, lo=1.5, hi=4.5, unit="l0",
                            doc="radius of number density, gradient, divergence, surface test")
     re_laplacian: float = _f(4.0, lo=1.5, hi=5.0, unit="l0", doc="radius of the Laplacian")
-    kernel: str = _f("paper", choices=("paper", "c1"),
+    scheme: str = _f("consistent", choices=("consistent", "paper", "classic"),
+                     doc="operator set the other [mps] keys default to (keys given in the "
+                         "case override it): \"consistent\" (the consistent gradient, "
+                         "Neumann walls and the linear ghost surface in the PPE, kernel "
+                         "divergence, gamma 0, no compressibility, c1 kernel; README "
+                         "Method), \"paper\" (the seed paper as printed: (p_i + p_j) "
+                         "gradient, eq. 4, and mixed source, eq. 7, at gamma 0.05, solved "
+                         "walls, Dirichlet surface), \"classic\" (parmps before the "
+                         "consistent gradient: p_min gradient, divergence at re_laplacian, "
+                         "alpha 1e-9)")
+    kernel: str = _f("c1", choices=("paper", "c1"),
                      doc="weight function of every operator: the paper's W = re / (0.85 r + "
                          "0.15 re) - 1, or that less its tangent at re, 0.85 (1 - r / re), so "
                          "that W' also vanishes there (\"c1\": no jump in the kernel-derivative "
@@ -129,7 +140,7 @@ class MPS:
                         doc="PPE operator: the MPS Laplacian with W weights (Koshizuka & Oka, "
                             "seed eq. 5) or the kernel Laplacian with |W'| / r weights, both "
                             "at re_laplacian (the viscous term keeps the MPS form)")
-    gradient: str = _f("min", choices=GRADIENTS.choices(),
+    gradient: str = _f("consistent", choices=GRADIENTS.choices(),
                        doc="pressure gradient: (p_j - p_min) with W / r^2 weights (Koshizuka & "
                            "Oka), the paper's (p_i + p_j) form (eq. 4), or (p_j - p_min) with "
                            "kernel-derivative weights |W'| (with divergence = \"kernel\": "
@@ -140,15 +151,15 @@ class MPS:
                            "surface and the p_min repulsion of the pressure less its linear "
                            "part (\"consistent\": exact for linear fields, still water's "
                            "position stiffness gone; parmps.consistent)")
-    gamma: float = _f(0.05, lo=0.0, hi=1.0,
+    gamma: float = _f(0.0, lo=0.0, hi=1.0,
                       doc="weight of the density term in the mixed PPE source (Lee et al. "
                           "2011: 0.01-0.05)")
-    divergence: str = _f("laplacian", choices=DIVERGENCES.choices(),
+    divergence: str = _f("kernel", choices=DIVERGENCES.choices(),
                          doc="div u* in the PPE source: the MPS form at re_laplacian (same "
                              "support as the PPE operator; halves the force noise) or "
                              "re_density, or kernel-derivative weights at re_density (the rate "
                              "of change of n, paired with the kernel gradient)")
-    compressibility: float = _f(1.0e-9, lo=0.0, hi=1.0e-5, unit="1/Pa",
+    compressibility: float = _f(0.0, lo=0.0, hi=1.0e-5, unit="1/Pa",
                                 doc="quasi-compressibility alpha: rho alpha / dt^2 on the PPE "
                                     "diagonal (no p^n term), which screens the pressure over "
                                     "dt / sqrt(rho alpha), 0.2 m at dt 0.2 ms, and halves the "
@@ -173,7 +184,7 @@ class MPS:
                                       "particles (1: as for fluid; 0: divergence source only "
                                       "there, so a wall particle's number-density error does "
                                       "not set its pressure)")
-    wall_pressure: str = _f("solved", choices=("solved", "extrapolated", "neumann"),
+    wall_pressure: str = _f("neumann", choices=("solved", "extrapolated", "neumann"),
                             doc="tank and body wall particles: rows of the PPE with their own "
                                 "source (Koshizuka & Oka), or outside it, their pressure "
                                 "extrapolated from the fluid after the solve with the "
@@ -194,7 +205,7 @@ class MPS:
     shifting_form: str = _f("fixed", choices=tuple(DIFFUSION),
                             doc="shifting diffusion D: A l0^2 (Lind et al. 2012) or the "
                                 "Courant-limited A l0 |u| dt (Skillen et al. 2013)")
-    free_surface: str = _f("dirichlet", choices=("dirichlet", "ghost", "linear"),
+    free_surface: str = _f("linear", choices=("dirichlet", "ghost", "linear"),
                            doc="free-surface condition: p = 0 on the flagged surface particles "
                                "(the Zhang-Wan test), or every fluid particle solved with the "
                                "neighbours missing from its Laplacian's support taken as "
@@ -215,6 +226,23 @@ class MPS:
                                    doc="collision guard distance (0 disables)")
     collision_restitution: float = _f(0.2, lo=0.0, hi=1.0, doc="collision restitution")
     skin: float = _f(1.0, lo=0.1, hi=2.0, unit="l0", doc="neighbour list and halo skin")
+
+
+#: [mps] scheme presets: the values their keys take unless the case gives them ("consistent"
+#: is the dataclass's own defaults).
+SCHEMES: dict[str, dict[str, Any]] = {
+    "consistent": {},
+    "paper": {"kernel": "paper", "gradient": "sum", "divergence": "density", "gamma": 0.05,
+              "compressibility": 0.0, "wall_pressure": "solved", "free_surface": "dirichlet"},
+    "classic": {"kernel": "paper", "gradient": "min", "divergence": "laplacian", "gamma": 0.05,
+                "compressibility": 1.0e-9, "wall_pressure": "solved",
+                "free_surface": "dirichlet"},
+}
+
+
+def mps_scheme(scheme: str, **given: Any) -> MPS:
+    """The [mps] table of a scheme preset with the keys ``given`` set over it."""
+    return MPS(**{**SCHEMES[scheme], **given, "scheme": scheme})
 
 
 @dataclass(frozen=True)
@@ -384,6 +412,10 @@ def _build(cls, where: str, raw: Any):
         if key not in allowed:
             raise CaseError(f"[{where}] unknown key '{key}'{_suggest(key, allowed)}")
     values = {}
+    if cls is MPS:      # the scheme's preset first, then the keys the case gives
+        scheme = _check_value(where, "scheme", raw.get("scheme", "consistent"),
+                              next(f for f in fields(cls) if f.name == "scheme"))
+        values.update(SCHEMES[scheme])
     for f in fields(cls):
         if f.name in raw:
             values[f.name] = _check_value(where, f.name, raw[f.name], f)
@@ -427,7 +459,7 @@ def parse_case(text: str, source: str = "<string>") -> Case:
 
 
 #: Factor on the estimated top speed in the dt bound (see check_geometry).
-SPEED_MARGIN = 1.5
+SPEED_MARGIN = 1.75
 
 
 def case_dir(c: Case) -> str | None:
@@ -560,7 +592,8 @@ def check_geometry(c: Case) -> None:
     # estimated as SPEED_MARGIN times the larger of the free-fall speed over the tank height
     # and the wedge's jet speed 2 gamma V (wetting speed gamma V, Wagner; jet about twice
     # that).  The margin covers impact jets: a 1 m x 2 m dam break in a 4 m tank reaches
-    # 12.9 m/s at the far wall, 1.46 times sqrt(2 g H).
+    # 12.9 m/s at the far wall, 1.46 times sqrt(2 g H), and at 40 mm single particles of the
+    # consistent scheme's jet 13.4 m/s for a step (1.51 times).
     u_fall = math.sqrt(2.0 * c.fluid.gravity * d.height)
     u_max, what = u_fall, f"sqrt(2 g H_tank) = {u_fall:.4g} m/s"
     if c.wedge is not None:
@@ -669,11 +702,15 @@ def load_case(path: str) -> Case:
 
 
 def replace_case(case: Case, **changes: Any) -> Case:
-    """Return the case with table fields changed, e.g. replace_case(c, time={'t_end': 0.1})."""
+    """Return the case with table fields changed, e.g. replace_case(c, time={'t_end': 0.1});
+    mps={'scheme': S, ...} starts from scheme S's preset (the case's other [mps] keys drop)."""
     import dataclasses
     parts = {}
     for table, vals in changes.items():
-        parts[table] = dataclasses.replace(getattr(case, table), **vals)
+        if table == "mps" and "scheme" in vals:     # a new scheme: its preset, then vals
+            parts[table] = mps_scheme(**vals)
+        else:
+            parts[table] = dataclasses.replace(getattr(case, table), **vals)
     new = dataclasses.replace(case, **parts)
     check_geometry(new)
     return new

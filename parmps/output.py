@@ -4,7 +4,7 @@ Layout (schema 2), documented in the README:
 
     /                  attrs: parmps_version, schema_version, case_toml, case_name, nprocs,
                        completed, status, t_contact, spacing, density, speed, deadrise_deg,
-                       kind_codes, created
+                       kind_codes, created, mps_settings (JSON: the [mps] table as resolved)
     /force/time        (n,) s       resizable; one sample every ``force_every`` steps
     /force/step        (n,)
     /force/fx, fy      (n,) N/m     force on the body per unit span
@@ -21,9 +21,11 @@ killed run leaves a readable file holding everything up to the last flush.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import datetime
 import errno
 import fcntl
+import json
 import os
 import shutil
 import subprocess
@@ -207,6 +209,9 @@ class OutputFile:
             "kind_codes": ", ".join(f"{k}={v}" for k, v in KIND_NAMES.items()),
             "created": datetime.datetime.now(datetime.UTC).isoformat(),
             "git_commit": source_commit(),
+            # the operators as resolved (the case text alone depends on this version's
+            # defaults and [mps] scheme presets)
+            "mps_settings": json.dumps(dataclasses.asdict(case.mps)),
         })
         for name, (unit, shape) in self.series.items():
             self._new_series(name, unit, shape)

@@ -37,28 +37,32 @@ def test_quiet_prints_only_the_summary(tmp_path):
 
 @pytest.mark.parametrize("mpi", [0, 2])
 def test_small_dt_warns_once_and_runs(tmp_path, mpi):
-    """Default (MPS-weight) operators with dt below the checked dt / spacing ratio: one warning
-    line naming [time] dt, exit 0; the kernel pair at that dt: none."""
+    """The classic (MPS-weight) operators with dt below the checked dt / spacing ratio: one
+    warning line naming [time] dt, exit 0; the kernel pair and the default scheme at that dt:
+    none."""
     from parmps.config import STEP_PER_SPACING_CHECKED
     dt = 0.5 * STEP_PER_SPACING_CHECKED * 0.01      # V = 1 m/s, 10 mm
     base = small_wedge_toml(45.0, t_end=4 * dt).replace(f"dt = {0.04 * 0.01}", f"dt = {dt}")
-    (tmp_path / "c.toml").write_text(base)
+    (tmp_path / "c.toml").write_text(base + '[mps]\nscheme = "classic"\n')
     res = run_parmps(["c.toml", "-o", "o.h5", "-q"], tmp_path, mpi)
     assert res.returncode == 0, res.stderr
     warn = [ln for ln in res.stderr.splitlines() if ln.startswith("parmps: warning:")]
     assert len(warn) == 1 and "[time] dt" in warn[0] and "spacings per step" in warn[0]
-    (tmp_path / "d.toml").write_text(base + '[mps]\ngradient = "kernel"\ndivergence = "kernel"\n')
-    res = run_parmps(["d.toml", "-o", "d.h5", "-q"], tmp_path)
-    assert res.returncode == 0 and "warning" not in res.stderr, res.stderr
+    for name, extra in (("d", '[mps]\nscheme = "classic"\ngradient = "kernel"\n'
+                              'divergence = "kernel"\n'), ("e", "")):
+        (tmp_path / f"{name}.toml").write_text(base + extra)
+        res = run_parmps([f"{name}.toml", "-o", f"{name}.h5", "-q"], tmp_path)
+        assert res.returncode == 0 and "warning" not in res.stderr, res.stderr
 
 
 def test_small_dt_warning_scales_with_the_body_speed():
-    """The check is on the body's travel per step, V dt / l0: V = 2 m/s at dt 0.2 ms moves it
-    as far per step as V = 1 m/s at 0.4 ms (no warning for either); V = 1 m/s at 0.2 ms
-    warns."""
+    """The check (classic scheme) is on the body's travel per step, V dt / l0: V = 2 m/s at
+    dt 0.2 ms moves it as far per step as V = 1 m/s at 0.4 ms (no warning for either);
+    V = 1 m/s at 0.2 ms warns."""
     from parmps.config import case_warnings, parse_case, replace_case
 
-    base = parse_case(small_wedge_toml(45.0, t_end=0.01))          # 10 mm
+    base = parse_case(small_wedge_toml(45.0, t_end=0.01,            # 10 mm
+                                       extra='[mps]\nscheme = "classic"'))
     def warned(v, dt):
         return bool(case_warnings(replace_case(base, wedge={"velocity": v}, time={"dt": dt})))
     assert not warned(2.0, 2e-4) and not warned(1.0, 4e-4)

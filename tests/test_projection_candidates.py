@@ -159,7 +159,8 @@ def _gamma(dt, mps=""):
 
 
 def test_density_relaxation_time_gives_a_dt_independent_decay_in_physical_time():
-    assert _gamma(4e-4) == (0.05, False)                 # defaults: [mps] gamma, no shifting
+    assert _gamma(4e-4) == (0.0, False)                  # defaults: [mps] gamma, no shifting
+    assert _gamma(4e-4, 'scheme = "classic"') == (0.05, False)
     tau, k = 2e-3, np.array([0.2, 0.0])       # a long compressive wave along x
 
     def rate(dt, gamma):
@@ -204,7 +205,8 @@ def test_wall_density_term_scales_gamma_on_wall_rows_only():
     from parmps.solver import Simulation
     for mps, wall in (("", 0.05), ("wall_density_term = 0.0", 0.0),
                       ("wall_density_term = 0.5", 0.025)):
-        sim = Simulation(parse_case(CASE.format(dt=4e-4, mps=mps)), MPI.COMM_SELF)
+        sim = Simulation(parse_case(CASE.format(dt=4e-4, mps="gamma = 0.05\n" + mps)),
+                         MPI.COMM_SELF)
         g = sim.gamma_of_kind
         sim.destroy()
         assert g[FLUID] == g[DUMMY] == g[BODY_DUMMY] == 0.05

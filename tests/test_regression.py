@@ -1,10 +1,10 @@
 """Physics regression: the paper's 45 deg set-up at 10 mm, to just before separation.
 
-F/(rho V^3 t) fitted over 0.2-0.8 t_sep must lie within [0.9, 1.45] x 4.17 (the paper's MPS
-value for this set-up).  The band is wide upwards because 10 mm is twice the paper's spacing:
-the resolution study gave 5.35 at 10 mm and 4.62 at 5 mm (gamma 0.05), so a coarse run sits
-about 30 % high; a regression of the PPE, the wall treatment or the force formula moves it well
-outside (gamma 0.01 gave 6.3, the (p_i + p_j) gradient 7.0, no wall source 4.7 with 2x noise).
+F/(rho V^3 t) fitted over 0.2-0.8 t_sep must lie within 5 % of 4.17 (the paper's MPS value
+for this set-up; issue #14's target 6).  The default (consistent) scheme reads 4.176 here
+(fit residual 0.21 of the coefficient); the classic scheme read
+5.35 at 10 mm and 4.62 at 5 mm (gamma 0.05), the (p_i + p_j) gradient 7.0, so a regression of
+the PPE, the wall treatment, the gradient or the force formula moves it outside.
 """
 import math
 
@@ -30,5 +30,5 @@ def test_paper_45deg_at_10mm_force_coefficient(tmp_path, comm_self):
     assert math.isclose(win[1], 0.8 * 2 * 0.2 / math.pi)
     c, rms = fit_force_coefficient(t, fy, case.contact_time(), win, 1000.0, 1.0)
     paper = PAPER_TABLE1[45]["mps"]
-    assert 0.9 * paper < c < 1.45 * paper, c
+    assert 0.95 * paper < c < 1.05 * paper, c
     assert rms < 0.35 * c          # noise: RMS residual well below the signal

@@ -38,11 +38,13 @@ def test_mps_weight_pair_amplifies_short_waves():
     assert amp > 1.02 and min(k) > 0.75 * np.pi
 
 
-@pytest.mark.parametrize("ops, still", [({"gradient": "kernel", "divergence": "kernel"}, True),
-                                        ({}, False)])
-def test_still_water_stays_still_at_small_dt(comm_self, ops, still):
+@pytest.mark.parametrize("ops, limit", [
+    ({"scheme": "classic", "gradient": "kernel", "divergence": "kernel"}, 5e-3),
+    ({"scheme": "classic"}, None), ({}, 1e-4)])
+def test_still_water_stays_still_at_small_dt(comm_self, ops, limit):
     """0.4 m x 0.3 m of water at 10 mm, dt 0.1 ms, 600 steps: with the kernel pair the velocity
-    noise stays below 5 mm/s; the default W / r^2 pair lets it grow past 2 cm/s."""
+    noise stays below 5 mm/s; the classic W / r^2 pair lets it grow past 2 cm/s; the default
+    (consistent) scheme stays below 0.1 mm/s (2.4e-8 m/s measured)."""
     case = replace_case(load_case(f"{CASES}/still_water.toml"), time={"dt": 1.0e-4},
                         mps=ops)
     sim = Simulation(case, comm_self)
@@ -52,8 +54,8 @@ def test_still_water_stays_still_at_small_dt(comm_self, ops, still):
     u = sim.parts["u"][sim.parts["kind"] == FLUID]
     rms = float(np.sqrt((u ** 2).sum(axis=1).mean()))
     sim.destroy()
-    if still:
-        assert rms < 5e-3
+    if limit is not None:
+        assert rms < limit
     else:
         assert rms > 2e-2
 

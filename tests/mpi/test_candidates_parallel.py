@@ -54,7 +54,8 @@ kernel = "c1"
 """
 
 
-# the consistent gradient: its renormalisation and residual repulsion read halo pressures
+# the consistent gradient (the default scheme's, here with the kernel at its default): its
+# renormalisation and residual repulsion read halo pressures
 CONSISTENT = IN_PPE.replace('"ghost"', '"linear"').replace('gradient = "kernel"',
                                                          'gradient = "consistent"')
 
@@ -67,12 +68,13 @@ def test_candidates_match_serial(mps, reuse):
     case = parse_case(small_wedge_toml(45.0, t_end=0.02, extra=mps).replace(
         "[output]", "[solver]\nrtol = 1e-12\nmax_it = 2000\n[output]"))
     case = replace_case(case, solver={"amg_reuse": reuse})
-    fy_par, parts_par = _run(case, WORLD, 40)
-    ref = _run(case, MPI.COMM_SELF, 40) if WORLD.rank == 0 else None
+    fy_par, parts_par = _run(case, WORLD, 50)
+    ref = _run(case, MPI.COMM_SELF, 50) if WORLD.rank == 0 else None
     fy_ser, parts_ser = WORLD.bcast(ref, root=0)
     parts_par = WORLD.bcast(parts_par, root=0)
     assert_all(np.array_equal(parts_par["gid"], parts_ser["gid"]), "gid sets differ")
     scale = max(np.abs(fy_ser).max(), 1.0)
     assert_all(np.abs(fy_par - fy_ser).max() <= 1e-6 * scale, "force differs")
     assert_all(np.abs(parts_par["x"] - parts_ser["x"]).max() <= 1e-9, "positions differ")
-    assert_all(fy_ser[-1] > 0, "no force")
+    # wetted (within the first spacing of entry some steps read p = 0 on the body)
+    assert_all(fy_ser[-10:].mean() > 0, "no force")

@@ -52,8 +52,8 @@ def _compare(case, steps, rtol_force, atol_x):
 def test_wedge_matches_serial():
     case = parse_case(small_wedge_toml(45.0, t_end=0.02, extra=""))
     case = replace_case(case, solver=TIGHT)
-    fy = _compare(case, steps=40, rtol_force=1e-6, atol_x=1e-9)
-    assert fy[-1] > 0
+    fy = _compare(case, steps=50, rtol_force=1e-6, atol_x=1e-9)
+    assert fy[-10:].mean() > 0      # wetted (in the first spacing of entry, p = 0 steps occur)
 
 
 def test_still_water_matches_serial():
@@ -64,11 +64,11 @@ def test_still_water_matches_serial():
 def test_conservation_with_migration_and_rebalancing():
     """Dam-break-like flow (a water column collapsing) moves particles across strips; with a
     tiny rebalance threshold the strips move too.  Count, gids and fluid volume stay."""
-    text = small_wedge_toml(45.0, t_end=0.04).split("[wedge]")[0].replace(
+    text = small_wedge_toml(45.0, t_end=0.08).split("[wedge]")[0].replace(
         "x = [0.0, 1.2]", "x = [0.0, 0.4]") + """
 [time]
 dt = 0.0004
-t_end = 0.04
+t_end = 0.08
 [parallel]
 rebalance_threshold = 1.001
 rebalance_check_every = 5
@@ -79,13 +79,14 @@ rebalance_check_every = 5
     gids0 = np.sort(np.concatenate(WORLD.allgather(sim.parts["gid"])))
     fluid0 = sim.decomp.sum(int((sim.parts["kind"] == FLUID).sum()))
     moved = 0
-    for _ in range(80):
+    for _ in range(200):        # the collapse's front crosses the strip bound by 0.08 s
         owner_before = {int(g): WORLD.rank for g in sim.parts["gid"][sim.parts["kind"] == FLUID]}
         sim.step()
         moved += sum(1 for g in sim.parts["gid"] if int(g) not in owner_before)
     gids1 = np.sort(np.concatenate(WORLD.allgather(sim.parts["gid"])))
     fluid1 = sim.decomp.sum(int((sim.parts["kind"] == FLUID).sum()))
-    own = sim.decomp.owner(sim.parts["x"])
+    # a step migrates before it moves the particles: after the last one, migrate once more
+    own = sim.decomp.owner(sim.decomp.migrate(sim.parts)["x"])
     moved_all = sim.decomp.sum(moved)
     sim.destroy()
     assert_all(np.array_equal(gids0, gids1), "gids changed")

@@ -1,0 +1,65 @@
+"""[mps] scheme presets: the default ("consistent"), the seed paper as printed ("paper") and
+parmps before issue #14 ("classic"); keys given in the case override the preset, and the
+output records the operators as resolved."""
+import dataclasses
+import json
+
+import h5py
+import pytest
+
+from parmps.config import MPS, SCHEMES, CaseError, mps_scheme, parse_case, replace_case
+from tests_helpers import small_wedge_toml
+
+
+def _mps(lines: str) -> MPS:
+    return parse_case(small_wedge_toml(45.0, t_end=0.004, extra="[mps]\n" + lines)).mps
+
+
+def test_default_is_the_consistent_scheme():
+    m = parse_case(small_wedge_toml(45.0, t_end=0.004)).mps
+    assert m == MPS() == _mps('scheme = "consistent"')
+    assert (m.gradient, m.divergence, m.gamma, m.compressibility, m.wall_pressure,
+            m.free_surface, m.kernel) == ("consistent", "kernel", 0.0, 0.0, "neumann",
+                                          "linear", "c1")
+
+
+def test_paper_preset_is_the_seed_as_printed_and_given_keys_override_it():
+    """Seed eq. 4 ((p_i + p_j) gradient), eq. 7 (mixed source, no compressibility), eq. 3
+    kernel, re 2.1 / 4.0 l0; gamma is the one value the paper does not print."""
+    m = _mps('scheme = "paper"')
+    assert (m.kernel, m.gradient, m.divergence, m.compressibility, m.source, m.wall_pressure,
+            m.free_surface, m.re_density, m.re_laplacian, m.gamma) == (
+        "paper", "sum", "density", 0.0, "mixed", "solved", "dirichlet", 2.1, 4.0, 0.05)
+    m = _mps('scheme = "paper"\ngamma = 0.01')
+    assert m.gamma == 0.01 and m.gradient == "sum"
+    classic = _mps('scheme = "classic"')
+    assert (classic.gradient, classic.divergence, classic.compressibility) == (
+        "min", "laplacian", 1.0e-9)
+    # replace_case with a scheme starts from its preset
+    case = parse_case(small_wedge_toml(45.0, t_end=0.004, extra='[mps]\ngamma = 0.2'))
+    assert replace_case(case, mps={"scheme": "paper"}).mps == mps_scheme("paper")
+    assert replace_case(case, mps={"gamma": 0.3}).mps.gradient == "consistent"
+
+
+def test_every_preset_names_only_mps_keys_with_allowed_values():
+    names = {f.name for f in dataclasses.fields(MPS)}
+    for scheme, values in SCHEMES.items():
+        assert set(values) <= names
+        mps_scheme(scheme)          # the dataclass accepts them
+        text = "".join(f"{k} = {json.dumps(v)}\n" for k, v in values.items())
+        assert _mps(f'scheme = "{scheme}"\n' + text) == mps_scheme(scheme)
+
+
+def test_unknown_scheme_is_an_input_error_naming_the_choices():
+    with pytest.raises(CaseError, match=r"\[mps\] scheme = 'nope': allowed values are "
+                                        r"'consistent', 'paper', 'classic'"):
+        _mps('scheme = "nope"')
+
+
+def test_output_records_the_resolved_operators(tmp_path, comm_self):
+    from parmps.console import Log
+    from parmps.runner import run_case
+    case = parse_case(small_wedge_toml(45.0, t_end=0.0008, extra='[mps]\nscheme = "paper"'))
+    assert run_case(case, comm_self, str(tmp_path / "o.h5"), Log(0, 0)) == 0
+    with h5py.File(tmp_path / "o.h5") as f:
+        assert json.loads(f.attrs["mps_settings"]) == dataclasses.asdict(mps_scheme("paper"))
