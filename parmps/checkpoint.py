@@ -31,9 +31,11 @@ def checkpoint_path(output: str) -> str:
 
 def write_checkpoint(path: str, parts: dict[str, np.ndarray], step: int, t: float,
                      body_ref: np.ndarray, body_vel: np.ndarray, case_text: str,
-                     nprocs: int, body_acc: np.ndarray | None = None) -> None:
+                     nprocs: int, body_acc: np.ndarray | None = None,
+                     mps_settings: str = "") -> None:
     """Write the state to ``path`` atomically; ``body_acc`` is the body's last acceleration
-    (the Neumann walls' condition of the next step reads it)."""
+    (the Neumann walls' condition of the next step reads it), ``mps_settings`` the JSON of
+    the [mps] table as resolved (``config.stored_case``)."""
     acc = np.zeros(2) if body_acc is None else np.asarray(body_acc, float)
     tmp = path + ".tmp"
     require_space(path, sum(np.asarray(parts[k]).nbytes for k in FIELDS))
@@ -43,6 +45,7 @@ def write_checkpoint(path: str, parts: dict[str, np.ndarray], step: int, t: floa
                 f.create_dataset(k, data=parts[k], fletcher32=True, chunks=True)
             f.attrs.update({"step": step, "time": t, "body_ref": body_ref,
                             "body_vel": body_vel, "body_acc": acc, "case_toml": case_text,
+                            "mps_settings": mps_settings,
                             "nprocs": nprocs, "parmps_version": __version__,
                             "state_sha256": _digest(step, t, body_ref, body_vel, case_text,
                                                     nprocs, acc)})
@@ -70,7 +73,8 @@ def read_checkpoint(path: str) -> dict:
                      # absent in checkpoints written before it was kept (then not digested)
                      "body_acc": (np.array(f.attrs["body_acc"], float)
                                   if "body_acc" in f.attrs else None),
-                     "case_toml": str(f.attrs["case_toml"]), "nprocs": int(f.attrs["nprocs"])}
+                     "case_toml": str(f.attrs["case_toml"]), "nprocs": int(f.attrs["nprocs"]),
+                     "mps_settings": str(f.attrs.get("mps_settings", ""))}
             stored = f.attrs.get("state_sha256")
             if isinstance(stored, bytes):
                 stored = stored.decode("ascii", "replace")

@@ -158,9 +158,9 @@ def _check_output(path: str) -> None:
 
 def _check_restart(case, state: dict, path: str) -> None:
     """The checkpoint must come from the same set-up (t_end and output settings may differ)."""
-    from .config import parse_case
+    from .config import stored_case
 
-    old = parse_case(state["case_toml"], source=path)
+    old = stored_case(state["case_toml"], path, state.get("mps_settings"))
     for table in ("domain", "fluid", "water", "wedge", "mps"):
         if getattr(old, table) != getattr(case, table):
             raise CaseError(f"--restart {path}: checkpoint was written for a different "

@@ -19,7 +19,7 @@ from .schemes import DIVERGENCES, GRADIENTS, SOURCES
 from .shifting import DIFFUSION
 
 __all__ = ["Case", "CaseError", "MPS", "SCHEMES", "case_warnings", "load_case", "mps_scheme",
-           "parse_case", "replace_case"]
+           "mps_json", "parse_case", "replace_case", "stored_case"]
 
 
 def _f(default: Any = MISSING, *, lo: float | None = None, hi: float | None = None,
@@ -699,6 +699,32 @@ def load_case(path: str) -> Case:
     except UnicodeDecodeError:
         raise CaseError(f"{path}: not a text (UTF-8) file") from None
     return parse_case(text, source=path)
+
+
+def mps_json(mps: MPS) -> str:
+    """The [mps] table as resolved, as JSON (the ``mps_settings`` of outputs and checkpoints)."""
+    import dataclasses
+    import json
+    return json.dumps(dataclasses.asdict(mps))
+
+
+def stored_case(text: str, source: str, mps_settings: str | None) -> Case:
+    """A case as a file written it: its text with the [mps] table as resolved then, from the
+    JSON of its ``mps_settings`` attribute, or, for files written before [mps] scheme existed
+    (no such attribute), the "classic" preset under the keys the text gives (the defaults of
+    that time).  Keys this version does not know are dropped."""
+    import dataclasses
+    import json
+    case = parse_case(text, source)
+    if mps_settings:
+        known = {f.name for f in fields(MPS)}
+        given = {k: v for k, v in json.loads(mps_settings).items() if k in known}
+        return dataclasses.replace(case, mps=dataclasses.replace(case.mps, **given))
+    raw = tomllib.loads(text).get("mps", {})
+    if "scheme" in raw:
+        return case
+    return dataclasses.replace(case, mps=mps_scheme("classic", **{
+        f.name: getattr(case.mps, f.name) for f in fields(MPS) if f.name in raw}))
 
 
 def replace_case(case: Case, **changes: Any) -> Case:

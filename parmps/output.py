@@ -21,11 +21,9 @@ killed run leaves a readable file holding everything up to the last flush.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import datetime
 import errno
 import fcntl
-import json
 import os
 import shutil
 import subprocess
@@ -34,6 +32,7 @@ import h5py
 import numpy as np
 
 from . import __version__
+from .config import mps_json
 from .errors import CaseError
 from .geometry import KIND_NAMES
 from .results import (
@@ -211,7 +210,7 @@ class OutputFile:
             "git_commit": source_commit(),
             # the operators as resolved (the case text alone depends on this version's
             # defaults and [mps] scheme presets)
-            "mps_settings": json.dumps(dataclasses.asdict(case.mps)),
+            "mps_settings": mps_json(case.mps),
         })
         for name, (unit, shape) in self.series.items():
             self._new_series(name, unit, shape)

@@ -126,11 +126,12 @@ def attr(f, name: str, default=None):
 
 
 def read_case(f):
-    """The Case stored in the file's ``case_toml`` attribute."""
-    from .config import CaseError, parse_case
+    """The Case stored in the file's ``case_toml`` attribute, with the operators it ran
+    (``mps_settings``; ``config.stored_case``)."""
+    from .config import CaseError, stored_case
 
     try:
-        return parse_case(str(attr(f, "case_toml")), source=f.filename)
+        return stored_case(str(attr(f, "case_toml")), f.filename, attr(f, "mps_settings"))
     except CaseError as exc:
         raise OutputError(f"{f.filename}: stored case does not parse ({exc})") from None
 

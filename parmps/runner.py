@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from .checkpoint import checkpoint_path, write_checkpoint
-from .config import Case
+from .config import Case, mps_json
 from .console import Log, format_hms, warning_line
 from .errors import EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_OK, EXIT_OUTPUT
 from .ppe import SolveError, unused_options
@@ -219,7 +219,8 @@ def _checkpoint(sim: Simulation, path: str, w: _Writer) -> None:
     if w.out is not None:
         w.call(w.out.flush)          # the output holds at least what the checkpoint does
         w.call(write_checkpoint, path, parts, sim.step_no, sim.t, sim.body_ref, sim.body_vel,
-               sim.case.text, sim.decomp.size, sim.body.acceleration)
+               sim.case.text, sim.decomp.size, sim.body.acceleration,
+               mps_json(sim.case.mps))
     # a run restarted from here starts with a fresh preconditioner: so does this one
     sim.ppe.invalidate()
 

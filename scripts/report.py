@@ -20,7 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from diagnostics import fig_diagnostics
-from parmps.analysis import fit_line_residual_rms
+from parmps.analysis import fit_line_residual_rms, step_scatter
 from parmps.flowfeatures import FAR_BOX, JET_TEXT, PROFILE_TIMES, SEP_TEXT, jet_angle, separation
 from parmps.geometry import BODY, BODY_DUMMY, FLUID
 from parmps.plotting import plot_snapshots
@@ -69,6 +69,10 @@ def load_run(path: str) -> dict:
                 noise = fit_line_residual_rms(tau, fy, fit.window)
             except ValueError:
                 noise = None
+            try:
+                scatter = step_scatter(tau, fy, fit.window)
+            except ValueError:
+                scatter = None
             attrs = {k: run.attr(a) for k, a in (
                 ("nprocs", "nprocs"), ("nprocs_restart", "nprocs_restart"), ("steps", "steps"),
                 ("wall", "wall_time_s"), ("git_commit", "git_commit"), ("status", "status"))}
@@ -77,7 +81,8 @@ def load_run(path: str) -> dict:
             done = run.completed
             label = os.path.basename(path)[:-3] + ("" if done else " (incomplete)")
             return attrs | {"path": path, "case": run.case, "fit": fit, "tau": tau, "fy": fy,
-                            "noise": noise, "completed": done, "label": label,
+                            "noise": noise, "scatter": scatter, "completed": done,
+                            "label": label,
                             "sep": sep, "jet": jet if jet and jet["t"] >= sep["t"] else None}
     except (OutputError, KeyError, OSError, ValueError) as exc:
         return {"error": " ".join(str(exc).split())}
@@ -195,7 +200,8 @@ def summary(runs: dict, commit: str | None) -> dict:
             "mlm": fit.mlm,
             "wagner": fit.wagner, "paper_mps": PAPER_TABLE1.get(round(ang), {}).get("mps"),
             "fit_window": list(fit.window), "fit_samples": fit.n_samples,
-            "noise_rms_N_per_m": r["noise"], "separation_time": sep["t"],
+            "noise_rms_N_per_m": r["noise"], "step_scatter": r["scatter"],
+            "separation_time": sep["t"],
             "separation_bracket": [sep["t_before"], sep["t"]], "separation_time_wagner":
             fit.t_sep, "jet_angle_deg": jet["angle_deg"] if jet else None,
             "ranks": r["nprocs"], "ranks_restart": r["nprocs_restart"],
@@ -221,6 +227,55 @@ def _targets(c: dict, noise: tuple) -> list[str]:
                  f"{_n(c['wedge45'])} vs {_n(c['wedge45_7p5mm'])} (7.5 mm vs 5 mm {_n(r, '%')})"))
     return [f"- **{'n/a' if ok is None else ('PASS' if ok else 'MISS')}**: {text}"
             for ok, text in rows] + ["\n(n/a: a case needed was not run or has no fit.)\n"]
+
+
+#: Issue #14's tolerances: gravity-free 5 mm coefficient against the exact one, the paper's
+#: MPS column with gravity, single-snapshot body pressure, step-to-step scatter, and today's
+#: (before the consistent scheme) 30 deg force-fit residual, which the default must not exceed.
+EXACT_TOL = {"wedge30_g0": 0.05, "wedge45_g0": 0.05, "wedge60_g0": 0.10}
+PAPER_TOL = 0.05
+CP_MAD_MAX = 0.15
+SCATTER_MAX = 0.10
+NOISE_BEFORE = 314.8        # N/m, wedge30 uniform, classic scheme (report of 2026-12-14)
+
+
+def _projection_targets(runs: dict, c: dict, noise: tuple, stats: list) -> list[str]:
+    """PASS / MISS lines of the projection issue's targets that the validation runs measure
+    (dt convergence, still water and V = 2 are in projection_candidates.md)."""
+    rows = []
+    for name, tol in EXACT_TOL.items():
+        r = runs.get(name)
+        ex = r["fit"].exact if r else None
+        d = _rel(c[name], ex)
+        rows.append((None if d is None else abs(d) <= tol, f"2: {name} (5 mm) within "
+                     f"{tol:.0%} of the exact {_n(ex)}: {_n(c[name])} ({_n(d, '%')})"))
+    for name in PAPER:
+        mps = PAPER_TABLE1[int(name[-2:])]["mps"]
+        d = _rel(c[name], mps)
+        rows.append((None if d is None else abs(d) <= PAPER_TOL, f"6: {name} raw Fy fit "
+                     f"within {PAPER_TOL:.0%} of the paper's MPS {mps}: {_n(c[name])} "
+                     f"({_n(d, '%')})"))
+    for name, t, k, z, m in stats:
+        if name.endswith("_g0"):
+            rows.append((None if m is None else (m <= CP_MAD_MAX and z == 0),
+                         f"3: {name} at t = {t:g} s, single snapshot: mean |Cp - exact| / "
+                         f"Cp_max {_n(m, '.2f')} (<= {CP_MAD_MAX}), {z} of {k} body particles "
+                         "at p <= 0 (none allowed)"))
+    for name in (*GRAV0, *PAPER):
+        s = runs[name]["scatter"] if name in runs else None
+        rows.append((None if s is None else s <= SCATTER_MAX, f"3: {name} step-to-step "
+                     f"force scatter (RMS about the 5 ms running mean / mean, fit window) "
+                     f"{_n(s, '.1%') if s is not None else 'n/a'} (<= {SCATTER_MAX:.0%})"))
+    nu, nl = noise
+    ratio = nl / nu if nu and nl is not None else None
+    rows.append((None if nu is None else nu <= NOISE_BEFORE and ratio > NOISE_RATIO_MIN,
+                 f"4: wedge30 force-fit residual {_n(nu, '.1f')} N/m (<= {NOISE_BEFORE} N/m, "
+                 f"the classic scheme's), lattice / uniform {_n(ratio, '.2f')} "
+                 f"(> {NOISE_RATIO_MIN})"))
+    return [f"- **{'n/a' if ok is None else ('PASS' if ok else 'MISS')}**: {text}"
+            for ok, text in rows] + [
+        "\nTargets 1 (dt), 5 (still water), 7 (V = 2 m/s, 20 deg) and 8 (cost) are measured "
+        "outside these runs: [projection_candidates.md](projection_candidates.md).\n"]
 
 
 def _rows(runs: dict, errors: dict) -> tuple[list, list, list]:
@@ -276,10 +331,13 @@ def write_report(runs: dict, errors: dict, out: str, runs_dir: str) -> str:
         if jet["sides"]:
             fig_jet(runs["wedge30"], os.path.join(out, "jet_wedge30.png"))
     sep_rows, res_rows, time_rows = _rows(runs, errors)
+    diag = fig_diagnostics(runs, os.path.join(out, "diagnostics.png"), DPI) if runs else None
     coef, hydro = ["F/(rho V^3 t)"], ["(Fy - rho g A)/(rho V^3 t)"]
     L = [f"# parmps validation report\n\nGenerated {datetime.datetime.now():%Y-%m-%d %H:%M} "
          f"from `{runs_dir}` (HDF5 files only); git commit `{commit}`; {len(runs)} of "
          f"{len(ALL)} cases run.\n", "## Targets\n", *_targets(c, noise),
+         "## Projection targets (issue #14)\n",
+         *_projection_targets(runs, c, noise, diag[1] if diag else []),
          "## Force fit\n", FIT_TEXT, "## Table 1 reproduced (gravity on)\n",
          *_table(["case", "deadrise", *coef, "paper MPS", "vs paper", *hydro, "exact",
                   "hydro vs exact", "MLM", "hydro vs MLM", "Wagner", "hydro vs Wagner"],
@@ -304,7 +362,7 @@ def write_report(runs: dict, errors: dict, out: str, runs_dir: str) -> str:
          *_table(["case", "spacing (mm)", "dt (ms)", *coef, "vs paper MPS", *hydro,
                   "hydro vs exact"], res_rows),
          "## Diagnostics: wall pressure and far-field pressure\n",
-         *_diagnostics(runs, out),
+         *_diagnostics(diag),
          "## Run times\n",
          *_table(["case", "ranks", "steps", "wall time (s)", "s/step", "state"], time_rows),
          "Wall times on this 2-core machine; a run that shared it with other work is slower "
@@ -317,10 +375,11 @@ def write_report(runs: dict, errors: dict, out: str, runs_dir: str) -> str:
     return path
 
 
-def _diagnostics(runs: dict, out: str) -> list[str]:
-    if not runs:
+def _diagnostics(diag: tuple | None) -> list[str]:
+    """The diagnostics section from ``fig_diagnostics``'s (shown, stats), None: not run."""
+    if diag is None:
         return ["not run\n"]
-    shown, stats = fig_diagnostics(runs, os.path.join(out, "diagnostics.png"), DPI)
+    shown, stats = diag
     (x0, x1), (f0, f1) = FAR_BOX
     times = ", ".join(f"{t:g}" for t in PROFILE_TIMES)
     rows = [[n, f"{t:g}", str(k), str(z), _n(m, ".2f")] for n, t, k, z, m in stats]

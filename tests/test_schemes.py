@@ -63,3 +63,26 @@ def test_output_records_the_resolved_operators(tmp_path, comm_self):
     assert run_case(case, comm_self, str(tmp_path / "o.h5"), Log(0, 0)) == 0
     with h5py.File(tmp_path / "o.h5") as f:
         assert json.loads(f.attrs["mps_settings"]) == dataclasses.asdict(mps_scheme("paper"))
+
+
+def test_files_written_before_the_presets_read_as_the_classic_scheme(tmp_path, comm_self):
+    """An output (or checkpoint) without ``mps_settings`` was written when the defaults were
+    the classic scheme's: its case reads back with those, under the keys its text gives; one
+    with it reads back as it ran, whatever the defaults are now."""
+    from parmps.config import stored_case
+    from parmps.console import Log
+    from parmps.results import Run
+    from parmps.runner import run_case
+    text = small_wedge_toml(45.0, t_end=0.0008, extra='[mps]\ngamma = 0.02')
+    old = stored_case(text, "old.h5", None).mps
+    assert old == mps_scheme("classic", gamma=0.02)
+    assert stored_case(text, "x", '{"gradient": "kernel", "future_key": 1}').mps.gradient == (
+        "kernel")
+    case = parse_case(text)
+    assert run_case(case, comm_self, str(tmp_path / "o.h5"), Log(0, 0)) == 0
+    with Run(str(tmp_path / "o.h5")) as run:
+        assert run.case.mps == case.mps
+    with h5py.File(tmp_path / "o.h5", "a") as f:
+        del f.attrs["mps_settings"]
+    with Run(str(tmp_path / "o.h5")) as run:
+        assert run.case.mps == old

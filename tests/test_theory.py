@@ -209,3 +209,21 @@ def test_fit_line_residual_rms() -> None:
     assert rms == pytest.approx(0.1, rel=0.1)
     with pytest.raises(ValueError, match="samples"):
         analysis.fit_line_residual_rms(t, y, (0.1, 0.1002))
+
+
+def test_step_scatter_reads_an_odd_even_oscillation_and_ignores_a_smooth_rise() -> None:
+    """A force growing like t (F ~ rho V^3 t) with an odd/even oscillation of amplitude a:
+    the scatter about the 5 ms running mean (25 samples, odd: it keeps a / 25 of the
+    oscillation) is a (1 - 1/25) / mean, the running mean of a line being the line itself;
+    without the oscillation it is zero."""
+    t = np.arange(0.0, 0.12, 2e-4)
+    smooth = 4.0e3 * t
+    window = (0.025, 0.1)
+    assert analysis.step_scatter(t, smooth, window) < 1e-12
+    a = 20.0
+    wavy = smooth + a * (-1.0) ** np.arange(t.size)
+    level = smooth[(t >= window[0]) & (t <= window[1])].mean()
+    assert analysis.step_scatter(t, wavy, window) == pytest.approx(a * 0.96 / level,
+                                                                   rel=1e-6)
+    with pytest.raises(ValueError, match="not positive"):
+        analysis.step_scatter(t, -smooth, window)
