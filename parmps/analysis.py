@@ -106,20 +106,22 @@ def fit_line_residual_rms(t: ArrayLike, y: ArrayLike, window: tuple[float, float
 def step_scatter(t: ArrayLike, y: ArrayLike, window: tuple[float, float],
                  span: float = 0.005) -> float:
     """Step-to-step scatter of a sampled force: RMS of y about its running mean over ``span``
-    (a centred box of round(span / dt) samples, dt the median sample spacing), relative to the
-    mean of that running mean, over the samples with window[0] <= t <= window[1] (issue #14's
-    target: at most 0.1).  The running mean uses all samples, so the window's edges see their
-    neighbours outside it.  Raises ValueError for fewer than 3 samples in the window or a
-    running mean that is not positive there."""
+    (a centred box of round(span / dt) samples made odd, dt the median sample spacing),
+    relative to the mean of that running mean, over the samples with window[0] <= t <=
+    window[1] whose box lies inside the series (issue #14's target: at most 0.1).  The box
+    reaches past the window into the samples beside it.  Raises ValueError for fewer than 3
+    such samples or a running mean that is not positive there."""
     t, y = _paired(t, y)
     ok = np.isfinite(t) & np.isfinite(y)
     t, y = t[ok], y[ok]
+    h = int(round(span / float(np.median(np.diff(t))))) // 2 if t.size > 1 else 0
     mask = _window_mask(t, window)
+    mask[:h] = False                 # boxes cut by the series' ends
+    mask[t.size - h:] = False
     if int(mask.sum()) < _MIN_SAMPLES:
         raise ValueError(f"only {int(mask.sum())} samples in window {window!r}; "
                          f"need >= {_MIN_SAMPLES}")
-    n = max(1, int(round(span / float(np.median(np.diff(t))))))
-    mean = np.convolve(y, np.ones(n) / n, mode="same")
+    mean = np.convolve(y, np.ones(2 * h + 1) / (2 * h + 1), mode="same")
     level = float(mean[mask].mean())
     if not level > 0.0:
         raise ValueError(f"running mean {level:g} is not positive in window {window!r}")

@@ -48,7 +48,7 @@ def write_checkpoint(path: str, parts: dict[str, np.ndarray], step: int, t: floa
                             "mps_settings": mps_settings,
                             "nprocs": nprocs, "parmps_version": __version__,
                             "state_sha256": _digest(step, t, body_ref, body_vel, case_text,
-                                                    nprocs, acc)})
+                                                    nprocs, acc, mps_settings)})
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):      # a partial file must not linger (disk full, ...)
@@ -86,7 +86,7 @@ def read_checkpoint(path: str) -> dict:
     if stored is not None and stored != _digest(state["step"], state["time"],
                                                 state["body_ref"], state["body_vel"],
                                                 state["case_toml"], state["nprocs"],
-                                                state["body_acc"]):
+                                                state["body_acc"], state["mps_settings"]):
         raise CaseError(f"--restart {path}: damaged checkpoint (step, time, body state or case "
                         "text do not match their checksum)")
     problem = _state_problem(state)
@@ -96,14 +96,16 @@ def read_checkpoint(path: str) -> dict:
 
 
 def _digest(step: int, t: float, body_ref, body_vel, case_text: str, nprocs: int,
-            body_acc=None) -> str:
+            body_acc=None, mps_settings: str = "") -> str:
     """SHA-256 of the attributes (the datasets carry HDF5's own Fletcher-32 checksums)."""
     h = hashlib.sha256()
     h.update(np.array([step, nprocs], np.int64).tobytes())
     h.update(np.array([t, *np.asarray(body_ref, float), *np.asarray(body_vel, float)]).tobytes())
     h.update(case_text.encode("utf-8"))
-    if body_acc is not None:
+    if body_acc is not None:        # absent from (and so not digested in) older checkpoints
         h.update(np.asarray(body_acc, float).tobytes())
+    if mps_settings:
+        h.update(mps_settings.encode("utf-8"))
     return h.hexdigest()
 
 

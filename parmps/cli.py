@@ -161,6 +161,10 @@ def _check_restart(case, state: dict, path: str) -> None:
     from .config import stored_case
 
     old = stored_case(state["case_toml"], path, state.get("mps_settings"))
+    if not state.get("mps_settings") and old.mps != case.mps:
+        raise CaseError(f"--restart {path}: checkpoint was written before [mps] scheme "
+                        f"existed, when the defaults were the classic scheme's; add [mps] "
+                        f"scheme = \"classic\" to {case.source} to continue it")
     for table in ("domain", "fluid", "water", "wedge", "mps"):
         if getattr(old, table) != getattr(case, table):
             raise CaseError(f"--restart {path}: checkpoint was written for a different "

@@ -424,8 +424,10 @@ def _build(cls, where: str, raw: Any):
     return cls(**values)
 
 
-def parse_case(text: str, source: str = "<string>") -> Case:
-    """Parse and validate case text; raise CaseError with a one-line message."""
+def parse_case(text: str, source: str = "<string>", check: bool = True) -> Case:
+    """Parse and validate case text; raise CaseError with a one-line message.  ``check``
+    False skips ``check_geometry`` (a stored case, read back: its bounds were those of the
+    version that ran it)."""
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -454,7 +456,8 @@ def parse_case(text: str, source: str = "<string>") -> Case:
                         "(an array of tables) with name and point = [x, y] or side, distance")
     sensors = tuple(_build(Sensor, f"sensor.{i}", g) for i, g in enumerate(gauges))
     case = Case(water=water, sensors=sensors, text=text, source=source, **parts)
-    check_geometry(case)
+    if check:
+        check_geometry(case)
     return case
 
 
@@ -629,7 +632,7 @@ def check_geometry(c: Case) -> None:
                         f"{math.ceil(c.mps.re_laplacian) - d.wall_layers})")
 
 
-# With the MPS-weight gradient or divergence (the default) the mixed-source step amplifies
+# With the MPS-weight gradient or divergence (the classic scheme) the mixed-source step amplifies
 # short waves per step (parmps/stability.py), so below this step, in spacings travelled by the
 # flow's reference speed per step (V dt / l0 for a wedge, sqrt(g h) dt / l0 without one), the
 # wedge force was seen to grow with 1/dt (5 mm, 45 deg, V = 1 m/s: dt 0.2 ms 4.62, 0.1 ms
@@ -709,17 +712,24 @@ def mps_json(mps: MPS) -> str:
 
 
 def stored_case(text: str, source: str, mps_settings: str | None) -> Case:
-    """A case as a file written it: its text with the [mps] table as resolved then, from the
-    JSON of its ``mps_settings`` attribute, or, for files written before [mps] scheme existed
-    (no such attribute), the "classic" preset under the keys the text gives (the defaults of
-    that time).  Keys this version does not know are dropped."""
+    """A case as a file written it, unchecked against this version's bounds: its text with
+    the [mps] table as resolved then, from the JSON of its ``mps_settings`` attribute (keys
+    this version does not know dropped, the rest checked as a case's), or, for files written
+    before [mps] scheme existed (no such attribute), the "classic" preset under the keys the
+    text gives (the defaults of that time)."""
     import dataclasses
     import json
-    case = parse_case(text, source)
+    case = parse_case(text, source, check=False)
     if mps_settings:
+        try:
+            given = json.loads(mps_settings)
+        except ValueError:
+            given = None
+        if not isinstance(given, dict):
+            raise CaseError(f"{source}: mps_settings is not a JSON table of [mps] keys")
         known = {f.name for f in fields(MPS)}
-        given = {k: v for k, v in json.loads(mps_settings).items() if k in known}
-        return dataclasses.replace(case, mps=dataclasses.replace(case.mps, **given))
+        return dataclasses.replace(case, mps=_build(MPS, "mps_settings", {
+            k: v for k, v in given.items() if k in known}))
     raw = tomllib.loads(text).get("mps", {})
     if "scheme" in raw:
         return case
@@ -729,12 +739,16 @@ def stored_case(text: str, source: str, mps_settings: str | None) -> Case:
 
 def replace_case(case: Case, **changes: Any) -> Case:
     """Return the case with table fields changed, e.g. replace_case(c, time={'t_end': 0.1});
-    mps={'scheme': S, ...} starts from scheme S's preset (the case's other [mps] keys drop)."""
+    mps={'scheme': S, ...} with another scheme S starts from S's preset (the case's other
+    [mps] keys drop)."""
     import dataclasses
     parts = {}
     for table, vals in changes.items():
-        if table == "mps" and "scheme" in vals:     # a new scheme: its preset, then vals
-            parts[table] = mps_scheme(**vals)
+        if table == "mps" and vals.get("scheme", case.mps.scheme) != case.mps.scheme:
+            if vals["scheme"] not in SCHEMES:
+                raise CaseError(f"[mps] scheme = {vals['scheme']!r}: allowed values are "
+                                + ", ".join(repr(s) for s in SCHEMES))
+            parts[table] = mps_scheme(**vals)           # a new scheme: its preset, then vals
         else:
             parts[table] = dataclasses.replace(getattr(case, table), **vals)
     new = dataclasses.replace(case, **parts)

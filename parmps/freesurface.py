@@ -147,9 +147,9 @@ def gradient_ghost(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: np
 
 
 @numba.njit(cache=True)
-def _add_ghosts(g, x, p, indptr, indices, re, m0, n_rows, kc, full, table, selfref=False):
-    """The ghosts' terms of ``gradient_ghost``, added to the kernel gradient g in place.  With
-    ``selfref`` g has the reference p^_i = p_i (``consistent.gradient_consistent``)."""
+def _add_ghosts(g, x, p, indptr, indices, re, m0, n_rows, kc, full, table):
+    """The ghosts' terms of ``gradient_ghost``, added to the kernel gradient g in place (the
+    consistent gradient's self-referenced version is inlined in ``consistent._consistent``)."""
     for i in range(n_rows):
         q = p[i]                            # the kernel gradient's reference, p^_i
         pres = 0.0
@@ -165,8 +165,7 @@ def _add_ghosts(g, x, p, indptr, indices, re, m0, n_rows, kc, full, table, selfr
             r = np.hypot(dx, dy)
             if r >= re or r <= 0.0:
                 continue
-            if not selfref:
-                q = min(q, p[j])
+            q = min(q, p[j])
             c = _dw(r, re, kc) / r
             pres += c
             sx += c * dx

@@ -268,7 +268,8 @@ def _projection_targets(runs: dict, c: dict, noise: tuple, stats: list) -> list[
                      f"{_n(s, '.1%') if s is not None else 'n/a'} (<= {SCATTER_MAX:.0%})"))
     nu, nl = noise
     ratio = nl / nu if nu and nl is not None else None
-    rows.append((None if nu is None else nu <= NOISE_BEFORE and ratio > NOISE_RATIO_MIN,
+    rows.append((None if nu is None or ratio is None
+                 else nu <= NOISE_BEFORE and ratio > NOISE_RATIO_MIN,
                  f"4: wedge30 force-fit residual {_n(nu, '.1f')} N/m (<= {NOISE_BEFORE} N/m, "
                  f"the classic scheme's), lattice / uniform {_n(ratio, '.2f')} "
                  f"(> {NOISE_RATIO_MIN})"))

@@ -13,12 +13,15 @@ from parmps.solver import Simulation
 from tests_helpers import CASES, small_wedge_toml
 
 
-@pytest.mark.parametrize("mps", [{}, {"wall_pressure": "extrapolated", "wall_slip": "free"},
-                                 {"wall_pressure": "neumann"}],
-                         ids=["solved walls", "Neumann free-slip walls", "Neumann walls in PPE"])
-def test_still_water_is_hydrostatic(comm_self, mps):
-    """Bottom pressure within 5 % of rho g H after 0.25 s, no particle leaves the water; with
-    the walls in the PPE (default) and with the Neumann walls of [mps] wall_pressure."""
+@pytest.mark.parametrize("mps, tol", [
+    ({"scheme": "classic"}, 0.05),
+    ({"scheme": "classic", "wall_pressure": "extrapolated", "wall_slip": "free"}, 0.05),
+    ({}, 0.01)], ids=["classic: solved walls", "classic: Neumann free-slip walls",
+                      "default: Neumann walls in the PPE"])
+def test_still_water_is_hydrostatic(comm_self, mps, tol):
+    """Bottom pressure within 5 % of rho g H after 0.25 s (1 % with the default scheme, issue
+    #14's target), no particle leaves the water; with the classic scheme's solved walls, its
+    Neumann free-slip walls, and the default."""
     case = replace_case(load_case(f"{CASES}/still_water.toml"), time={"t_end": 0.25}, mps=mps)
     sim = Simulation(case, comm_self)
     sim.initialise()
@@ -34,7 +37,7 @@ def test_still_water_is_hydrostatic(comm_self, mps):
     # wall particles sit half a spacing below the floor: rho g (H + l0/2)
     expected = rho * g * (H + 0.5 * case.domain.spacing)
     assert floor.sum() > 10
-    assert p[floor].mean() == pytest.approx(expected, rel=0.05)
+    assert p[floor].mean() == pytest.approx(expected, rel=tol)
     fluid = k == FLUID
     assert x[fluid, 1].max() < H + case.domain.spacing        # nobody jumps out of the water
     assert info.max_speed < 0.1 * math.sqrt(g * H)            # and the water stays (nearly) still

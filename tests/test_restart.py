@@ -234,7 +234,8 @@ def test_damaged_checkpoint_is_an_input_error(tmp_path):
 
 
 def test_checkpoint_attributes_are_checksummed(tmp_path):
-    """A step or body state changed in the attributes (not a dataset) is caught as well."""
+    """A step, body state or operator record changed in the attributes (not a dataset) is
+    caught as well."""
     from parmps.checkpoint import write_checkpoint
     from parmps.config import CaseError
 
@@ -243,10 +244,11 @@ def test_checkpoint_attributes_are_checksummed(tmp_path):
                      "case text", 1)
     assert read_checkpoint(path)["step"] == 10
     for name, value in (("step", 11), ("body_vel", np.array([0.0, -2.0])),
-                        ("case_toml", "other text")):
+                        ("case_toml", "other text"), ("body_acc", np.array([0.0, 3.0])),
+                        ("mps_settings", '{"gamma": 0.5}')):
         bad = str(tmp_path / f"{name}.ckpt.h5")
         write_checkpoint(bad, _small_state(), 10, 0.01, np.zeros(2), np.array([0.0, -1.0]),
-                         "case text", 1)
+                         "case text", 1, np.array([0.0, -9.0]), '{"gamma": 0.0}')
         with h5py.File(bad, "a") as f:
             f.attrs[name] = value
         with pytest.raises(CaseError, match="checksum"):
@@ -263,3 +265,25 @@ def test_checkpoint_with_nan_state_is_rejected(tmp_path):
     write_checkpoint(path, parts, 10, 0.01, np.zeros(2), np.zeros(2), "x", 1)
     with pytest.raises(CaseError, match="non-finite values in u"):
         read_checkpoint(path)
+
+
+def test_checkpoint_of_an_older_version_reads_and_names_the_scheme_it_needs(tmp_path):
+    """A checkpoint written before the body acceleration and the [mps] record were kept (no
+    body_acc, no mps_settings; digest without them) still reads, with zero acceleration; a
+    restart of it with today's defaults says to name the classic scheme it ran with."""
+    from parmps.checkpoint import _digest, write_checkpoint
+    from parmps.cli import _check_restart
+    from parmps.config import CaseError
+
+    text = _case_text(60 * DT)
+    path = str(tmp_path / "old.ckpt.h5")
+    write_checkpoint(path, _small_state(), 10, 10 * DT, np.zeros(2), np.array([0.0, -1.0]), text, 1)
+    with h5py.File(path, "a") as f:
+        del f.attrs["body_acc"], f.attrs["mps_settings"]
+        f.attrs["state_sha256"] = _digest(10, 10 * DT, np.zeros(2), np.array([0.0, -1.0]),
+                                          text, 1)
+    state = read_checkpoint(path)
+    assert state["body_acc"] is None and state["mps_settings"] == ""
+    with pytest.raises(CaseError, match='scheme = "classic"'):
+        _check_restart(parse_case(text), state, path)
+    _check_restart(parse_case(_case_text(60 * DT, '[mps]\nscheme = "classic"')), state, path)

@@ -86,3 +86,9 @@ def test_files_written_before_the_presets_read_as_the_classic_scheme(tmp_path, c
         del f.attrs["mps_settings"]
     with Run(str(tmp_path / "o.h5")) as run:
         assert run.case.mps == old
+    with pytest.raises(CaseError, match="mps_settings"):
+        stored_case(text, "bad.h5", "[1, 2]")
+    with pytest.raises(CaseError, match="gradient"):
+        stored_case(text, "bad.h5", '{"gradient": "no_such_gradient"}')
+    with pytest.raises(CaseError, match="scheme = 'nope'"):
+        replace_case(case, mps={"scheme": "nope"})
