@@ -101,6 +101,29 @@ def added_mass_bound(rho: float, half_width: float) -> float:
     return rho * math.pi * half_width ** 2 / 2.0
 
 
+def sinking_bound(mass: float, rho: float, g: float, v0: float,
+                  area_at: Callable[[float], float], limit: float, step: float) -> float:
+    """The farthest a free-heave body can sink (m) from its start: the least travel s <= limit at
+    which the buoyancy's work exceeds the energy the body can give,
+        rho g int_0^s A(s') ds'  >  m g s + m v0^2 / 2,
+    A(s) the area below the calm level with the body lowered by s (``area_at``, m^2), v0 the
+    initial downward speed; limit if it never does.  Why it bounds: the fluid starts at rest
+    with a level surface, and for a given body position a level surface is the fluid's least
+    potential energy, so the energy balance (kinetic energies >= 0, viscosity only removes
+    energy) forbids any travel where the inequality holds; in a closed tank the level rises as
+    the body sinks, which only adds buoyancy.  Trapezoidal integral on a grid of ``step``."""
+    if g <= 0:
+        return limit
+    work, a_prev = 0.0, area_at(0.0)
+    for s in np.arange(step, limit + step, step):
+        a = area_at(float(s))
+        work += 0.5 * (a_prev + a) * step
+        a_prev = a
+        if rho * g * work > mass * g * s + 0.5 * mass * v0 * v0:
+            return float(s)
+    return limit
+
+
 @dataclass
 class RigidBody:
     """State of a translating rigid body and the rule that advances its velocity."""

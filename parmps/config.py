@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .body import MOTIONS, added_mass_bound, read_velocity_table, resolve
+from .body import MOTIONS, added_mass_bound, read_velocity_table, resolve, sinking_bound
 from .consistent import NORMALS
 from .errors import CaseError
 from .schemes import DIVERGENCES, GRADIENTS, SOURCES
@@ -92,8 +92,9 @@ class Wedge:
     height: float = _f(0.0, lo=0.0, unit="m",
                        doc="apex-to-knuckle height H (give height or width)")
     width: float = _f(0.0, lo=0.0, unit="m", doc="knuckle-to-knuckle width B = 2 H / tan(beta)")
-    velocity: float = _f(1.0, lo=0.0, lo_open=True, hi=50.0, unit="m/s",
-                         doc="constant downward entry speed V")
+    velocity: float = _f(1.0, lo=0.0, hi=50.0, unit="m/s",
+                         doc="constant downward entry speed V (> 0; with motion = "
+                             "\"free_heave\" the initial one, 0: released at rest)")
     arrangement: str = _f("uniform", choices=("uniform", "lattice"),
                           doc="boundary particles: evenly spaced along the sides (paper's improved "
                               "layout) or lattice points selected inside the outline (original)")
@@ -125,6 +126,10 @@ class Time:
     t_end: float = _f(lo=0.0, lo_open=True, unit="s", doc="end time")
     settle: float = _f(0.0, lo=0.0, hi=10.0, unit="s",
                        doc="settling time before t = 0: water under gravity, body held still")
+    settle_damping: float = _f(0.0, lo=0.0, hi=10.0, unit="s",
+                               doc="relaxation time tau of the fluid's velocity while it settles "
+                                   "(u <- u exp(-dt / tau) each step; 0: undamped), so that the "
+                                   "water starts at rest")
 
 
 @dataclass(frozen=True)
@@ -389,7 +394,12 @@ class Case:
         """Time at which the apex touches the calm surface (t counted from it in the theory)."""
         if self.wedge is None:
             return 0.0
-        return (self.wedge.apex[1] - self.surface_level()) / self.wedge.velocity
+        w, drop = self.wedge, self.wedge.apex[1] - self.surface_level()
+        if w.velocity > 0:
+            return drop / w.velocity
+        # a free body released at rest: in contact from the start, or after falling freely
+        g = self.fluid.gravity
+        return math.sqrt(2.0 * drop / g) if drop > 0 and g > 0 else 0.0
 
 
 TABLES = {"case": CaseInfo, "domain": Domain, "fluid": Fluid, "time": Time, "wedge": Wedge,
@@ -592,6 +602,9 @@ def _check_motion(c: Case, h: float, half: float) -> float:
     elif w.velocity_table:
         raise CaseError(f"[wedge] velocity_table = {w.velocity_table!r}: only read with "
                         'motion = "prescribed_table"')
+    if w.velocity == 0 and w.motion != "free_heave":
+        raise CaseError(f"[wedge] velocity = 0 m/s: must be > 0 with motion = \"{w.motion}\" "
+                        "(0 only for motion = \"free_heave\", a body released at rest)")
     if w.motion == "free_heave":
         bound = added_mass_bound(c.fluid.density, half)
         if w.mass < bound:
@@ -606,8 +619,13 @@ def _check_motion(c: Case, h: float, half: float) -> float:
     else:
         x_lo, x_hi = sorted((0.0, w.horizontal_velocity * t_end))
         drop = w.velocity * t_end
-        if w.motion == "free_heave":    # bounded by free fall: the water only slows it
+        if w.motion == "free_heave":    # free fall, or less: the buoyancy's work bounds it
             drop += 0.5 * c.fluid.gravity * t_end ** 2
+            from .geometry import area_below, body_outline
+            outline, calm = body_outline(c), c.surface_level()
+            drop = sinking_bound(w.mass, c.fluid.density, c.fluid.gravity, w.velocity,
+                                 lambda s: area_below(outline, calm + s),
+                                 min(drop, w.apex[1]), 0.25 * l0)
     if w.heel_deg or x_lo or x_hi:
         from .geometry import body_outline
         xs = body_outline(c)[:, 0]
@@ -820,7 +838,7 @@ FIXED_SHIFT_BOUND = 0.29
 
 def reference_speed(c: Case) -> float:
     """The flow's speed scale: the wedge's entry speed, else sqrt(g h) of the deepest water."""
-    if c.wedge is not None:
+    if c.wedge is not None and c.wedge.velocity > 0:
         return c.wedge.velocity
     return math.sqrt(c.fluid.gravity * max(b.y[1] - b.y[0] for b in c.water))
 

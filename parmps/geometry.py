@@ -92,6 +92,25 @@ def polygon_edges(poly: np.ndarray):
     return a, t, n_out, length
 
 
+def area_below(poly: np.ndarray, level: float) -> float:
+    """Area (m^2) of the polygon below the line y = level: the polygon clipped to the half-plane
+    (Sutherland & Hodgman 1974) and measured by the shoelace formula; any simple polygon."""
+    below = poly[:, 1] <= level
+    nxt = np.roll(poly, -1, axis=0)
+    pts = []
+    for a, b, ina, inb in zip(poly, nxt, below, np.roll(below, -1)):
+        if ina:
+            pts.append(a)
+        if ina != inb:      # the edge crosses the line: keep the crossing point
+            f = (level - a[1]) / (b[1] - a[1])
+            pts.append(a + f * (b - a))
+    if len(pts) < 3:
+        return 0.0
+    q = np.array(pts)
+    x, y = q[:, 0], q[:, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
 def _turns(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(turn, d): the cross product of edge i and edge i + 1 (> 0: a left turn at vertex
     i + 1) and the edge vectors d_i = poly[i + 1] - poly[i]."""

@@ -111,9 +111,11 @@ def run_case(case: Case, comm, output: str, log: Log, restart: dict | None = Non
     sig = _Signals()
     try:
         if restart is None and case.time.settle > 0:
-            n_settle = sim.settle(case.time.settle)
+            n_settle = sim.settle(case.time.settle, case.time.settle_damping)
+            damped = (f", velocity damped over {case.time.settle_damping:g} s"
+                      if case.time.settle_damping > 0 else "")
             log(f"settled the water for {case.time.settle:g} s ({n_settle} steps), body held "
-                "still")
+                f"still{damped}")
         if restart is None:
             _snapshot(sim, w)
         spilled = sim.spilled

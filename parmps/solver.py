@@ -193,10 +193,20 @@ class Simulation:
             self.parts["ppe_ref"] = np.full(len(self.parts["gid"]), -1, np.int64)
         self.ppe.invalidate()
 
-    def settle(self, duration: float) -> int:
+    def settle(self, duration: float, damping: float = 0.0) -> int:
         """Let the water settle under gravity with the body held still, then restart the clock
-        at t = 0 with the body's velocity restored; returns the number of settling steps."""
+        at t = 0 with the body's velocity restored; returns the number of settling steps.
+
+        With ``damping`` = tau > 0 the fluid's velocity is relaxed, u <- u exp(-dt / tau),
+        after every settling step.  Why: the lattice the water is built on does not fit a
+        slanted body, and next to it leaves gaps that the linear ghosts of the free surface
+        read as missing water (a 45 deg keel's neighbours miss 16 % of the Laplacian's
+        support), so an immersed body's first steps are far from hydrostatic and the water
+        moves into the gaps; undamped, that motion goes on after the settle (still water
+        round a held hull: 0.2 m/s after 0.02 s, 0.35 m/s at 1 s), damped it dies out
+        (6e-4 m/s after 1 s at tau = 20 ms, 10 mm)."""
         n = int(round(duration / self.dt))
+        fade = math.exp(-self.dt / damping) if damping > 0 else 1.0
         vel = self.body_vel.copy()
         self.body_vel = np.zeros(2)
         rule, self.body._next = self.body._next, None      # held still, whatever its motion
@@ -205,6 +215,8 @@ class Simulation:
         ref = self.body_ref.copy()
         for _ in range(n):
             self.step()
+            if fade < 1.0:
+                self.parts["u"][self.parts["kind"] == FLUID] *= fade
         self.body_ref = ref
         self.body_vel = vel
         self.body._next = rule

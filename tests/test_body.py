@@ -169,3 +169,81 @@ def test_upright_defaults_unchanged():
         "prescribed", 0.0, 0.0)
     c2 = replace_case(c, wedge={"heel_deg": 0.0})
     assert np.array_equal(build_particles(c).x, build_particles(c2).x)
+
+
+def test_area_below_is_the_submerged_wedge_and_clips_any_polygon():
+    """The outline's area below a level: the wedge's d^2 / tan(beta) at penetration d (theory's
+    submerged_area), a box's width x depth, and 0 / the whole area below / above it."""
+    from parmps.geometry import area_below
+    from parmps.theory import submerged_area
+    wedge = heeled_wedge_outline((0.3, 0.2), 30.0, 0.1, 0.0)
+    for d in (0.01, 0.05, 0.1):
+        assert math.isclose(area_below(wedge, 0.2 + d), submerged_area(d, 30.0), rel_tol=1e-12)
+    assert area_below(wedge, 0.2) == 0.0
+    assert math.isclose(area_below(wedge, 1.0), 0.1 ** 2 / math.tan(math.radians(30.0)),
+                        rel_tol=1e-12)
+    hull = np.array([[0.0, 0.0], [0.05, 0.05], [0.05, 0.2], [-0.05, 0.2], [-0.05, 0.05]])
+    assert math.isclose(area_below(hull, 0.12), 0.05 ** 2 + 0.1 * 0.07, rel_tol=1e-12)
+
+
+def test_sinking_bound_is_the_energy_balance_of_a_wall_sided_float():
+    """A wall-sided body of waterline width B floating at rest (m = rho A0): the buoyancy's
+    work rho g (A0 s + B s^2 / 2) exceeds m g s + m V0^2 / 2 beyond s = V0 sqrt(m / (rho g B)),
+    the amplitude of its heave oscillation; released at rest it cannot sink at all."""
+    from parmps.body import sinking_bound
+    rho, b, a0 = 1000.0, 0.1, 0.0075
+    m = rho * a0
+    for v0 in (0.1, 0.3):
+        s = sinking_bound(m, rho, G, v0, lambda s: a0 + b * s, 1.0, 1e-5)
+        assert math.isclose(s, v0 * math.sqrt(m / (rho * G * b)), rel_tol=1e-3)
+    assert sinking_bound(m, rho, G, 0.0, lambda s: a0 + b * s, 1.0, 1e-3) == 1e-3
+    # heavier than the water it can displace: only the limit stops it; no gravity, no bound
+    assert sinking_bound(m, rho, G, 0.1, lambda s: 0.5 * a0, 1.0, 1e-3) == 1.0
+    assert sinking_bound(m, rho, 0.0, 0.1, lambda s: a0 + b * s, 2.0, 1e-3) == 2.0
+
+
+HULL = "[[0.0, 0.0], [0.05, 0.05], [0.05, 0.2], [-0.05, 0.2], [-0.05, 0.05]]"
+
+
+def _floating_hull(t_end: float = 2.0, extra: str = ""):
+    """A 45 deg V keel with vertical sides, 0.1 m wide, at its hydrostatic draft 0.1 m (apex
+    0.1 m below the calm surface, mass rho A_sub = 7.5 kg/m), released at rest (free heave)."""
+    text = small_wedge_toml(45.0, t_end=t_end, width=0.6, depth=0.3)
+    text = text.replace("deadrise_deg = 45.0", f"outline = {HULL}").replace(
+        "height = 0.15\n", "").replace("apex = [0.3, 0.3]", "apex = [0.3, 0.2]")
+    return parse_case(text.replace('arrangement = "uniform"',
+                                   'arrangement = "uniform"\nvelocity = 0.0\n'
+                                   'motion = "free_heave"\nmass = 7.5\n' + extra))
+
+
+def test_damped_settle_leaves_an_immersed_hull_in_still_water_at_rest(comm_self):
+    """The lattice leaves gaps along the slanted keel that the surface ghosts read as missing
+    water, so the water round an immersed hull starts far from hydrostatic and flows: undamped,
+    0.05 m/s within 0.025 s.  Settled for 0.6 s with the velocity relaxed over 20 ms it is at
+    rest (below 1 cm/s) and the hull's force is its buoyancy rho g A_sub (73.6 N/m) within
+    10 %."""
+    case = _floating_hull()
+    sim = Simulation(case, comm_self)
+    sim.initialise()
+    sim.settle(0.025)
+    fluid = sim.parts["kind"] == 0
+    assert np.hypot(*sim.parts["u"][fluid].T).max() > 0.05
+    sim.destroy()
+    sim = Simulation(case, comm_self)
+    sim.initialise()
+    sim.settle(0.6, damping=0.02)
+    fluid = sim.parts["kind"] == 0
+    assert np.hypot(*sim.parts["u"][fluid].T).max() < 0.01
+    info = sim.step()
+    assert info.fy == pytest.approx(1000.0 * G * 0.0075, rel=0.10)
+    sim.destroy()
+
+
+def test_free_body_released_at_rest_is_checked_by_its_energy_not_free_fall():
+    """velocity = 0 is a free body released at rest: a 2 s float whose free fall would reach
+    the floor (g t^2 / 2 = 19.6 m) is accepted, contact at t = 0; a constant-speed wedge at
+    V = 0 is refused with one line."""
+    assert _floating_hull().contact_time() == 0.0
+    with pytest.raises(CaseError, match=r"\[wedge\] velocity = 0 m/s: must be > 0"):
+        parse_case(small_wedge_toml(45.0).replace('arrangement = "uniform"',
+                                                   'arrangement = "uniform"\nvelocity = 0.0'))
