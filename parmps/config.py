@@ -240,6 +240,11 @@ class MPS:
     shifting_form: str = _f("courant", choices=tuple(DIFFUSION),
                             doc="shifting diffusion D: A l0^2 (Lind et al. 2012) or the "
                                 "Courant-limited A l0 |u| dt (Skillen et al. 2013)")
+    shifting_speed: str = _f("particle", choices=("particle", "neighbourhood"),
+                             doc="speed in the Courant shift's D = A l0 |u| dt: the particle's "
+                                 "own, or its neighbourhood's (the mean fluid velocity "
+                                 "within re_density), which particle-scale "
+                                 "velocity noise does not drive (parmps.shifting)")
     shifting_velocity: str = _f("kept", choices=("taylor", "kept"),
                                 doc="velocity of a shifted particle: carried to the new "
                                     "position by the clipped Taylor step (Lind et al. 2012), "

@@ -104,6 +104,36 @@ def isolated_rate(re_over_l0: float = 2.1) -> float:
     return float(-(dg + g / r).sum() / 2 / c0)
 
 
+@numba.njit(cache=True)
+def neighbourhood_velocity(x, u, fluid, indptr, indices, re, n_rows):
+    """The mean fluid velocity in each row's neighbourhood, (n_rows, 2): the plain average of
+    u_j over j = i and its fluid neighbours within re.  The speed |u~_i| drives the Courant
+    shift with ``[mps] shifting_speed = "neighbourhood"``: a uniform or linear flow keeps it
+    (exact on a symmetric neighbourhood), velocity noise at the particle scale averages out
+    (the square lattice's rows sliding alternately along themselves keep 1/13 of their speed,
+    a random velocity about 1/sqrt(13) of its RMS)."""
+    out = np.zeros((n_rows, 2))
+    re2 = re * re
+    for i in range(n_rows):
+        m = 1.0
+        ux = u[i, 0]
+        uy = u[i, 1]
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if not fluid[j] or j == i:
+                continue
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            if dx * dx + dy * dy >= re2:
+                continue
+            m += 1.0
+            ux += u[j, 0]
+            uy += u[j, 1]
+        out[i, 0] = ux / m
+        out[i, 1] = uy / m
+    return out
+
+
 def _fixed(a: float, l0: float, u: np.ndarray, dt: float) -> np.ndarray:
     """D = A l0^2 (Lind et al. 2012)."""
     return np.full(len(u), a * l0 * l0)

@@ -45,7 +45,7 @@ from .neighbors import cell_order, neighbor_lists, subset_lists
 from .ppe import PressureSolver, log_event
 from .schemes import DIVERGENCES, GRADIENTS, SOURCES
 from .sensors import gauge_points, partial_sums, readings
-from .shifting import DIFFUSION, MAX_SHIFT, concentration_norm, shift
+from .shifting import DIFFUSION, MAX_SHIFT, concentration_norm, neighbourhood_velocity, shift
 from .stepinfo import BlowUp, PhaseClock, StepInfo
 
 
@@ -517,7 +517,11 @@ class Simulation:
         P, lc, n_own, l0 = self.parts, self.lc, loc.n_own, self.l0
         taylor = self.case.mps.shifting_velocity == "taylor"
         both = self._with_halo(x=P["x"], u=P["u"], surface=surf_own)
-        diff = self.diffusion(self.case.mps.shifting, l0, P["u"], self.dt)
+        speed_of = P["u"]
+        if self.case.mps.shifting_speed == "neighbourhood":
+            speed_of = neighbourhood_velocity(both["x"], both["u"], loc.kind == FLUID, loc.sp,
+                                              loc.si, lc.re_n, n_own)
+        diff = self.diffusion(self.case.mps.shifting, l0, speed_of, self.dt)
         dr, du = shift(both["x"], both["u"], loc.kind == FLUID, both["surface"],
                        _IS_TANK[loc.kind], loc.sp, loc.si, lc.re_n, self.c0, diff,
                        MAX_SHIFT * l0, n_own, taylor)

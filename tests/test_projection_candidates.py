@@ -8,7 +8,14 @@ from parmps.kernel import lattice_constants
 from parmps.neighbors import neighbor_lists
 from parmps.operators import number_density
 from parmps.schemes import SOURCES
-from parmps.shifting import DIFFUSION, MAX_SHIFT, concentration_norm, isolated_rate, shift
+from parmps.shifting import (
+    DIFFUSION,
+    MAX_SHIFT,
+    concentration_norm,
+    isolated_rate,
+    neighbourhood_velocity,
+    shift,
+)
 from parmps.stability import max_amplification, shift_symbol, step_matrix
 
 L0 = 0.01
@@ -109,6 +116,35 @@ def test_no_shift_at_the_water_line_on_a_tank_wall():
     x[i, 0] += 0.2 * L0
     dr, _ = _shift(x, movable, surface=top, a=1.0, u=u, tank=wall)
     assert dr[i, 0] < -1e-4 * L0
+
+
+def test_neighbourhood_velocity_keeps_a_linear_flow_and_averages_out_particle_noise():
+    """The mean fluid velocity within re_n: exact for a uniform or linear field on the
+    lattice (a symmetric neighbourhood), while the rows sliding alternately along themselves
+    (u = +-1 row by row, the still-water mode) keep 1/13 of their speed and a random
+    particle-scale velocity about 1/sqrt(13) of its RMS."""
+    x = _grid(16, 16)
+    n = len(x)
+    inner = _interior(x, 3 * L0)
+    ip, ind = neighbor_lists(x, n, RE, L0)
+    fluid = np.ones(n, bool)
+    grad = np.array([[0.3, -1.2], [0.7, 0.4]])
+    u = x @ grad.T + np.array([0.5, -0.2])
+    np.testing.assert_allclose(neighbourhood_velocity(x, u, fluid, ip, ind, RE, n)[inner],
+                               u[inner], rtol=0, atol=1e-12)
+    rows = np.round(-x[:, 1] / L0).astype(int)
+    u = np.stack([np.where(rows % 2 == 0, 1.0, -1.0), np.zeros(n)], axis=1)
+    mean = neighbourhood_velocity(x, u, fluid, ip, ind, RE, n)
+    np.testing.assert_allclose(np.abs(mean[inner, 0]), 1.0 / 13.0, rtol=1e-12)
+    noise = np.random.default_rng(3).normal(0.0, 1.0, (n, 2))
+    mean = neighbourhood_velocity(x, noise, fluid, ip, ind, RE, n)
+    assert np.sqrt((mean[inner] ** 2).mean()) < 0.35 * np.sqrt((noise[inner] ** 2).mean())
+    # solids are left out of the mean: a wall at rest does not slow the fluid beside it
+    wall = x[:, 0] < 2.5 * L0
+    u = np.tile([1.0, 0.0], (n, 1))
+    u[wall] = 0.0
+    mean = neighbourhood_velocity(x, u, ~wall, ip, ind, RE, n)
+    np.testing.assert_allclose(mean[~wall], u[~wall], rtol=0, atol=1e-14)
 
 
 def test_taylor_correction_is_exact_for_a_linear_velocity_field():
