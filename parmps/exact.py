@@ -282,7 +282,7 @@ def _slip_rows(x, kind, fluid, indptr, indices, re, n_rows, kc):
         for k in range(indptr[i], indptr[i + 1]):
             j = indices[k]
             dx, dy = op._offset(x, i, j)
-            w = _w(np.hypot(dx, dy), re, kc)
+            w = _w(np.sqrt(dx * dx + dy * dy), re, kc)
             if w <= 0.0:
                 continue
             if kind[j] == fluid:
@@ -304,7 +304,7 @@ def _slip_rows(x, kind, fluid, indptr, indices, re, n_rows, kc):
                 if kind[j] != fluid:
                     continue
                 dx, dy = op._offset(x, i, j)
-                w = _w(np.hypot(dx, dy), re, kc)
+                w = _w(np.sqrt(dx * dx + dy * dy), re, kc)
                 if w <= 0.0:
                     continue
                 a = w / sw

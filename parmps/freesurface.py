@@ -162,7 +162,7 @@ def _add_ghosts(g, x, p, indptr, indices, re, m0, n_rows, kc, full, table):
             j = indices[k]
             dx = x[j, 0] - x[i, 0]
             dy = x[j, 1] - x[i, 1]
-            r = np.hypot(dx, dy)
+            r = np.sqrt(dx * dx + dy * dy)
             if r >= re or r <= 0.0:
                 continue
             q = min(q, p[j])

@@ -117,7 +117,7 @@ def extrapolation_rows(x, kind, grow, solved, indptr, indices, re_of, q_of, scal
                 continue
             dx = x[j, 0] - x[i, 0]
             dy = x[j, 1] - x[i, 1]
-            w = _w(np.hypot(dx, dy), re, kc)
+            w = _w(np.sqrt(dx * dx + dy * dy), re, kc)
             if w <= 0.0:
                 continue
             sw += w

@@ -39,7 +39,7 @@ def density_asymmetry(x, indptr, indices, re, n0, n_rows, kc=0.0):
         for k in range(indptr[i], indptr[i + 1]):
             j = indices[k]
             dx, dy = _offset(x, i, j)
-            r = np.hypot(dx, dy)
+            r = np.sqrt(dx * dx + dy * dy)
             w = _w(r, re, kc)
             s += w
             if w > 0.0 and r > 0.0:       # F sums r_i - r_j: the opposite of the offset
@@ -104,7 +104,7 @@ def _divergence_weighted(x, u, indptr, indices, re, norm, n_rows, kernel, kc=0.0
             dx, dy = _offset(x, i, j)
             du = (u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy
             if kernel:
-                r = np.hypot(dx, dy)
+                r = np.sqrt(dx * dx + dy * dy)
                 if r < re and r > 0.0:
                     s += _dw(r, re, kc) * du / r
             else:
@@ -138,7 +138,7 @@ def _moment_inverse(x, indptr, indices, re, i, kc=0.0):
     for k in range(indptr[i], indptr[i + 1]):
         j = indices[k]
         dx, dy = _offset(x, i, j)
-        r = np.hypot(dx, dy)
+        r = np.sqrt(dx * dx + dy * dy)
         if r < re and r > 0.0:
             c = _dw(r, re, kc) / r
             mxx += c * dx * dx
@@ -445,7 +445,7 @@ def wall_pressure(x, p, kind, fluid, walls, indptr, indices, re, gx, gy, n_rows,
             if kind[j] != fluid:
                 continue
             dx, dy = _offset(x, i, j)
-            w = _w(np.hypot(dx, dy), re, kc)
+            w = _w(np.sqrt(dx * dx + dy * dy), re, kc)
             if w > 0.0:
                 sw += w
                 sp += w * (p[j] - gx * dx - gy * dy)
@@ -482,7 +482,7 @@ def slip_velocity(x, u, kind, fluid, indptr, indices, re, n_rows, kc=0.0, sx=0.0
         for k in range(indptr[i], indptr[i + 1]):
             j = indices[k]
             dx, dy = _offset(x, i, j)
-            w = _w(np.hypot(dx, dy), re, kc)
+            w = _w(np.sqrt(dx * dx + dy * dy), re, kc)
             if w <= 0.0:
                 continue
             if kind[j] == fluid:
@@ -528,7 +528,7 @@ def dummy_pressure(x, p, kind, wall_of, indptr, indices, re, rho_g, n_rows, kc=0
             j = indices[k]
             if kind[j] != wk:
                 continue
-            w = _w(np.hypot(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1]), re, kc)
+            w = _w(np.sqrt((x[j, 0] - x[i, 0]) ** 2 + (x[j, 1] - x[i, 1]) ** 2), re, kc)
             if w > 0.0:
                 sw += w
                 sp += w * (p[j] + rho_g * (x[j, 1] - x[i, 1]))
@@ -560,7 +560,7 @@ def _gradient(x, p, indptr, indices, re, norm, n_rows, kernel, ref, kc=0.0):
             q = p[i]
             for k in range(indptr[i], indptr[i + 1]):
                 j = indices[k]
-                if p[j] < q and np.hypot(x[j, 0] - x[i, 0], x[j, 1] - x[i, 1]) < re:
+                if p[j] < q and np.sqrt((x[j, 0] - x[i, 0]) ** 2 + (x[j, 1] - x[i, 1]) ** 2) < re:
                     q = p[j]
         elif ref == _REF_SELF:
             q = p[i]

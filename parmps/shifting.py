@@ -183,7 +183,7 @@ def shift(x, u, movable, surface, tank, indptr, indices, re, c0, diff, cap, n_ro
             j = indices[k]
             dx = x[j, 0] - x[i, 0]
             dy = x[j, 1] - x[i, 1]
-            r = np.hypot(dx, dy)
+            r = np.sqrt(dx * dx + dy * dy)
             if r >= re or r == 0.0:
                 continue
             a = _dw(r, re) / r
