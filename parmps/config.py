@@ -776,6 +776,9 @@ def check_geometry(c: Case) -> None:
             raise CaseError(f"[time] t_end = {c.time.t_end:g} s: the apex would reach y = "
                             f"{bottom_at_end:g} m, closer than 4 spacings to the bottom")
     _check_sensors(c)
+    if c.time.settle_damping > 0 and c.time.settle <= 0:
+        raise CaseError(f"[time] settle_damping = {c.time.settle_damping:g} s: only used with "
+                        "settle > 0 (the damping acts while the water settles)")
     # Courant and viscous bounds.  The step stops when a particle moves more than half the
     # neighbour skin in one step (0.5 skin l0), so dt must keep u_max dt below that: u_max is
     # estimated as SPEED_MARGIN times the larger of the free-fall speed over the tank height

@@ -67,6 +67,9 @@ CORPUS = {
                              "added mass"),
     "mass_unused": (_edit(_W, _W + "\nmass = 50.0"), "only used with"),
     "oblique_leaves_tank": (_edit(_W, _W + "\nhorizontal_velocity = 10.0"), "outside"),
+    "zero_speed_prescribed": (_edit(_W, _W + "\nvelocity = 0.0"), "velocity = 0 m/s: must be > 0"),
+    "damping_without_settle": (_edit("t_end = 0.06", "t_end = 0.06\nsettle_damping = 0.02"),
+                               "only used with settle > 0"),
 }
 
 
