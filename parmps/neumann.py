@@ -9,12 +9,13 @@ extrapolation of Adami, Hu & Adams (2012, eq. 27) instead of a Laplacian:
 
 (f the fluid neighbours within re_n, w the walls of the dummy's own boundary within re_lap, as
 in ``operators.wall_pressure`` and ``operators.dummy_pressure``; a wall with no fluid near it
-is dry, p = 0; a_wall = 0 for the tank and a body at constant velocity).  The fluid rows then
-see the same wall and dummy pressures in their Laplacian as the correction's gradient does
-afterwards.  With the extrapolation done after the solve ("extrapolated") the fluid rows leave
-the walls out, a homogeneous Neumann condition, while the gradient sees the hydrostatic wall
-pressure: the two disagree by rho g . n, and still water next to a floor keeps half of g dt of
-its fall every step.
+is dry, p = 0; a_wall = 0 for the tank, a body at constant velocity and a free body, whose
+acceleration, a step late, would act as extra added mass on the explicit coupling). The fluid
+rows then see the same wall and dummy pressures in their Laplacian as the correction's gradient
+does afterwards. With the extrapolation done after the solve ("extrapolated") the fluid rows
+leave the walls out, a homogeneous Neumann condition, while the gradient sees the hydrostatic
+wall pressure: the two disagree by rho g . n, and still water next to a floor keeps half of g
+dt of its fall every step.
 
 The wall's velocity enters through the source's divergence (free slip: the wall's normal
 velocity, the fluid's tangential one, ``operators.slip_velocity``), less the normal velocity

@@ -221,7 +221,8 @@ def test_damped_settle_leaves_an_immersed_hull_in_still_water_at_rest(comm_self)
     water, so the water round an immersed hull starts far from hydrostatic and flows: undamped,
     0.05 m/s within 0.025 s.  Settled for 0.6 s with the velocity relaxed over 20 ms it is at
     rest (below 1 cm/s) and the hull's force is its buoyancy rho g A_sub (73.6 N/m) within
-    10 %."""
+    10 %; released, its force changes by less than 20 N/m per step (with its last
+    acceleration in the body's wall condition it rang by 170 N/m per step)."""
     case = _floating_hull()
     sim = Simulation(case, comm_self)
     sim.initialise()
@@ -236,6 +237,9 @@ def test_damped_settle_leaves_an_immersed_hull_in_still_water_at_rest(comm_self)
     assert np.hypot(*sim.parts["u"][fluid].T).max() < 0.01
     info = sim.step()
     assert info.fy == pytest.approx(1000.0 * G * 0.0075, rel=0.10)
+    # released, it sinks to its discrete draft without the force ringing step to step
+    fy = [sim.step().fy for _ in range(500)]
+    assert np.abs(np.diff(fy)).max() < 20.0
     sim.destroy()
 
 
