@@ -132,6 +132,15 @@ class RigidBody:
     velocity: np.ndarray                  # velocity over the current step, m/s
     acceleration: np.ndarray = field(default_factory=lambda: np.zeros(2))
     _next: Callable[[float, float, np.ndarray, tuple[float, float]], np.ndarray] | None = None
+    free: bool = False                    # moved by the fluid force (free heave)
+
+    def wall_acceleration(self) -> np.ndarray:
+        """The acceleration the walls' Neumann condition q = rho (g - a) takes: the last step's
+        for a prescribed motion (known ahead), none for a free body, whose acceleration is the
+        force's own answer: fed back a step late it adds to the added mass the explicit
+        coupling sees (a hull floating at its draft rang step to step between 0 and 170 N/m),
+        while leaving it out errs by rho a l0 / 2 at the wall."""
+        return np.zeros(2) if self.free else self.acceleration
 
     def advance(self, t: float, dt: float, force: tuple[float, float]) -> None:
         """End of the step that ran from t to t + dt under ``force`` (Fx, Fy, N/m): move the
@@ -164,7 +173,7 @@ def make_body(case, case_dir: str | Path | None = None) -> RigidBody | None:
 
         def heave(t, dt, v, force):
             return np.array([v[0], v[1] + dt * (force[1] / m - g)])
-        body._next = heave
+        body._next, body.free = heave, True
     return body
 
 

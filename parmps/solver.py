@@ -107,7 +107,6 @@ class Simulation:
         # rho (g - a) per wall kind (the tank's a = 0; the body's set every step)
         self.q_of_kind = np.tile(self.rho * self.g, (5, 1))
         self.free_slip = m.wall_slip == "free"
-        self.free_body = case.wedge is not None and case.wedge.motion == "free_heave"
         self.kernel_lap = m.laplacian == "kernel"
         # the PPE operator's normaliser: L = 2D / (n lam) sum_j c_ij (p_j - p_i), c = W or |W'|/r
         lc = self.lc
@@ -376,12 +375,8 @@ class Simulation:
         free = (lap_rows & ~surf_own if not self.ghost_surface else lap_rows).astype(np.int8)
         if self.neumann:
             free[loc.is_ppe & ~lap_rows] = nm.EXTRAPOLATED
-            # the body's wall condition with its last acceleration; not for a free body, whose
-            # acceleration is the force's answer: fed back a step late it acts as extra added
-            # mass on the explicit coupling (a hull floating at its draft rang step to step
-            # between 0 and 170 N/m), while leaving it out errs by rho a l0 / 2 at the wall
-            self.q_of_kind[BODY] = self.rho * (self.g - (0.0 if self.free_body
-                                                        else self.body.acceleration))
+            # the body's wall condition (RigidBody.wall_acceleration: none for a free body)
+            self.q_of_kind[BODY] = self.rho * (self.g - self.body.wall_acceleration())
             free[nm.air_solids(loc.x, loc.kind, loc.indptr, loc.indices, lc.re_lap,
                                self.q_of_kind, nm.AIR_DEPTH * self.l0, loc.n_own)] = nm.AIR
             if mp.dry_solids == "air":      # walls first, then the dummies behind them
