@@ -208,6 +208,15 @@ class MPS:
                              "with no fluid within re_density, a dummy with no wet wall within "
                              "re_laplacian): p = 0 and present in the fluid's Laplacian, or "
                              "left out of it as air (the free-surface ghosts cover them)")
+    solids_above_water: str = _f("air", choices=("air", "continued"),
+                                 doc="Neumann walls and dummies above the water line (more "
+                                     "than half a spacing above the highest fluid near them): "
+                                     "left out of the fluid's rows and gradient as air (the "
+                                     "free-surface ghosts cover them), or kept with the "
+                                     "extrapolation's linear continuation of the fluid's "
+                                     "pressure, negative above the water and read unclipped "
+                                     "by the gradient (no switch as the water line passes a "
+                                     "wall particle; output and force keep p >= 0)")
     wall_slip: str = _f("none", choices=("none", "free"),
                         doc="wall velocity in the PPE source's divergence: the wall's own, or "
                             "its normal part with the fluid's tangential one (a free-slip "

@@ -378,8 +378,9 @@ class Simulation:
             free[loc.is_ppe & ~lap_rows] = nm.EXTRAPOLATED
             # the body's wall condition (RigidBody.wall_acceleration: none for a free body)
             self.q_of_kind[BODY] = self.rho * (self.g - self.body.wall_acceleration())
-            free[nm.air_solids(loc.x, loc.kind, loc.indptr, loc.indices, lc.re_lap,
-                               self.q_of_kind, nm.AIR_DEPTH * self.l0, loc.n_own)] = nm.AIR
+            if mp.solids_above_water == "air":
+                free[nm.air_solids(loc.x, loc.kind, loc.indptr, loc.indices, lc.re_lap,
+                                   self.q_of_kind, nm.AIR_DEPTH * self.l0, loc.n_own)] = nm.AIR
             if mp.dry_solids == "air":      # walls first, then the dummies behind them
                 for wall_kinds in (_IS_WALL, ~_IS_WALL):
                     solved = self._with_halo(solved=free)["solved"]
@@ -467,7 +468,14 @@ class Simulation:
         P, lc, dt, n_own = self.parts, self.lc, self.dt, loc.n_own
         p_own = np.zeros(n_own)
         p_own[loc.is_ppe] = np.maximum(p_rows, 0.0)
-        p = self._with_halo(p=p_own)["p"]
+        if self.neumann and self.case.mps.solids_above_water == "continued":
+            # the gradient reads the solids' linear continuation (negative above the water)
+            solid = loc.is_ppe & (P["kind"] != FLUID)
+            p_own[solid] = p_rows[solid[loc.is_ppe]]
+            p = self._with_halo(p=p_own)["p"]
+            p_own = np.maximum(p_own, 0.0)
+        else:
+            p = self._with_halo(p=p_own)["p"]
         if not self.neumann:        # (Neumann walls and dummies were solved with the fluid)
             if not self.walls_solved:
                 rg = self.rho * self.g

@@ -159,3 +159,25 @@ def added_mass_fall(t: ArrayLike, coefficient: float, mass: float, v0: float,
             break
     v = m * v0 / (m + 0.5 * c * float(rho) * h**2)
     return h, v, c * float(rho) * h * v**3 / v0
+
+
+def sloshing_mode(x: np.ndarray, width: float, depth: float, amplitude: float,
+                  g: float) -> tuple[np.ndarray, float]:
+    """(u of shape (N, 2), omega): the first sloshing mode of a rectangular tank (linear
+    potential flow, free-slip walls at x = 0 and width, floor at y = 0, still depth ``depth``)
+    at the phase where its surface is flat and all its energy is kinetic,
+
+        u = -B sin(k x) cosh(k y),  v = B cos(k x) sinh(k y),  B = omega a / sinh(k h),
+        k = pi / L,  omega^2 = g k tanh(k h),
+
+    so the surface elevation is a sin(omega t) cos(k x) and a particle's acceleration is
+    -omega^2 (velocity amplitude) sin(omega t) (Lamb 1932, art. 227)."""
+    k = math.pi / _positive("width", width)
+    depth = _positive("depth", depth)
+    omega = math.sqrt(g * k * math.tanh(k * depth))
+    b = omega * amplitude / math.sinh(k * depth)
+    x = np.asarray(x, float)
+    u = np.empty_like(x)
+    u[:, 0] = -b * np.sin(k * x[:, 0]) * np.cosh(k * x[:, 1])
+    u[:, 1] = b * np.cos(k * x[:, 0]) * np.sinh(k * x[:, 1])
+    return u, omega

@@ -35,25 +35,13 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 
-def wave_velocity(x: np.ndarray, width: float, depth: float, amplitude: float,
-                  g: float) -> tuple[np.ndarray, float]:
-    """(u of shape (N, 2), omega): the first sloshing mode's velocity at its flat-surface phase
-    at positions x (floor at y = 0, walls at x = 0 and width)."""
-    k = math.pi / width
-    omega = math.sqrt(g * k * math.tanh(k * depth))
-    b = omega * amplitude / math.sinh(k * depth)
-    u = np.empty_like(x)
-    u[:, 0] = -b * np.sin(k * x[:, 0]) * np.cosh(k * x[:, 1])
-    u[:, 1] = b * np.cos(k * x[:, 0]) * np.sinh(k * x[:, 1])
-    return u, omega
-
-
 def main(argv: list[str] | None = None) -> int:
     from mpi4py import MPI
 
     from parmps.config import load_case, replace_case
     from parmps.geometry import FLUID
     from parmps.solver import Simulation
+    from parmps.theory import sloshing_mode
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default=os.path.join(ROOT, "cases", "still_water.toml"))
@@ -80,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         sim.settle(0.2, damping=0.02)
         P = sim.parts
         fl = P["kind"] == FLUID
-        P["u"][fl], omega = wave_velocity(P["x"][fl], width, depth, amp, g)
+        P["u"][fl], omega = sloshing_mode(P["x"][fl], width, depth, amp, g)
         m = rho * l0 * l0
         e0 = 0.25 * rho * g * amp * amp * width
 

@@ -276,3 +276,33 @@ def test_added_mass_fall_shares_the_momentum_and_tends_to_constant_speed() -> No
     h2, v2, f2 = theory.added_mass_fall(t, c, 1e12, v0, rho)
     np.testing.assert_allclose(v2, v0, rtol=1e-9)
     np.testing.assert_allclose(f2[1:], c * rho * v0**3 * t[1:], rtol=1e-8)
+
+
+def test_sloshing_mode_is_a_potential_flow_that_meets_its_boundary_conditions():
+    """theory.sloshing_mode: divergence- and curl-free (central differences), no normal velocity
+    through the walls and the floor, the dispersion relation omega^2 = g k tanh(k h) of the
+    linear free-surface condition, and a surface vertical velocity omega a cos(k x) at the
+    flat phase (the elevation a sin(omega t) cos(k x))."""
+    from parmps.theory import sloshing_mode
+    width, depth, a, g = 0.4, 0.3, 0.005, 9.81
+    rng = np.random.default_rng(3)
+    x = rng.uniform([0.02, 0.02], [0.38, 0.28], (50, 2))
+    h = 1e-5
+
+    def u_at(p):
+        return sloshing_mode(p, width, depth, a, g)[0]
+    dx, dy = np.array([h, 0.0]), np.array([0.0, h])
+    dudx = (u_at(x + dx) - u_at(x - dx)) / (2 * h)
+    dudy = (u_at(x + dy) - u_at(x - dy)) / (2 * h)
+    scale = np.abs(u_at(x)).max() * math.pi / width
+    assert np.abs(dudx[:, 0] + dudy[:, 1]).max() < 1e-6 * scale
+    assert np.abs(dudx[:, 1] - dudy[:, 0]).max() < 1e-6 * scale
+    ys = np.linspace(0.0, depth, 7)
+    walls = np.concatenate([np.stack([np.zeros(7), ys], 1), np.stack([np.full(7, width), ys], 1)])
+    assert np.abs(u_at(walls)[:, 0]).max() < 1e-15
+    xs = np.linspace(0.0, width, 9)
+    assert np.abs(u_at(np.stack([xs, np.zeros(9)], 1))[:, 1]).max() == 0.0
+    u, omega = sloshing_mode(np.stack([xs, np.full(9, depth)], 1), width, depth, a, g)
+    k = math.pi / width
+    assert omega ** 2 == pytest.approx(g * k * math.tanh(k * depth), rel=1e-12)
+    np.testing.assert_allclose(u[:, 1], omega * a * np.cos(k * xs), rtol=1e-12, atol=1e-15)
