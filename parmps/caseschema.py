@@ -216,7 +216,9 @@ class MPS:
                                      "extrapolation's linear continuation of the fluid's "
                                      "pressure, negative above the water and read unclipped "
                                      "by the gradient (no switch as the water line passes a "
-                                     "wall particle; output and force keep p >= 0)")
+                                     "wall particle, but settled still water sits up to 0.06 "
+                                     "l0 off the lattice at its top corners; output and force "
+                                     "keep p >= 0)")
     wall_slip: str = _f("none", choices=("none", "free"),
                         doc="wall velocity in the PPE source's divergence: the wall's own, or "
                             "its normal part with the fluid's tangential one (a free-slip "
