@@ -208,7 +208,7 @@ class MPS:
                              "with no fluid within re_density, a dummy with no wet wall within "
                              "re_laplacian): p = 0 and present in the fluid's Laplacian, or "
                              "left out of it as air (the free-surface ghosts cover them)")
-    solids_above_water: str = _f("air", choices=("air", "continued"),
+    solids_above_water: str = _f("air", choices=("air", "continued", "blended"),
                                  doc="Neumann walls and dummies above the water line (more "
                                      "than half a spacing above the highest fluid near them): "
                                      "left out of the fluid's rows and gradient as air (the "
@@ -217,8 +217,11 @@ class MPS:
                                      "pressure, negative above the water and read unclipped "
                                      "by the gradient (no switch as the water line passes a "
                                      "wall particle, but settled still water sits up to 0.06 "
-                                     "l0 off the lattice at its top corners; output and force "
-                                     "keep p >= 0)")
+                                     "l0 off the lattice at its top corners), or \"blended\": "
+                                     "present in proportion to how far below the water they "
+                                     "are (1 level with it, 0 a spacing above; "
+                                     "neumann.presence), as air on a lattice at rest, "
+                                     "continuously in between; output and force keep p >= 0")
     wall_slip: str = _f("none", choices=("none", "free"),
                         doc="wall velocity in the PPE source's divergence: the wall's own, or "
                             "its normal part with the fluid's tangential one (a free-slip "

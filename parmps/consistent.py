@@ -51,23 +51,27 @@ NORMALS = ("renormalised", "kernel")
 
 
 def gradient_consistent(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: np.ndarray,
-                        lc, n_rows: int, normal: str = "kernel") -> np.ndarray:
+                        lc, n_rows: int, normal: str = "kernel",
+                        presence: np.ndarray | None = None) -> np.ndarray:
     """The consistent gradient of the module docstring for rows 0 .. n_rows - 1, (n_rows, 2)."""
-    return consistent_rows(x, p, indptr, indices, lc, n_rows, normal=normal)[0]
+    return consistent_rows(x, p, indptr, indices, lc, n_rows, normal=normal,
+                           presence=presence)[0]
 
 
 def consistent_rows(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: np.ndarray,
-                    lc, n_rows: int, repulsion: bool = True,
-                    normal: str = "kernel") -> tuple[np.ndarray, np.ndarray]:
+                    lc, n_rows: int, repulsion: bool = True, normal: str = "kernel",
+                    presence: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(gradient, w): the consistent gradient and each row's renormalised weight w_i (1: exact
     for linear fields; 0: the linear ghosts); ``repulsion`` False leaves the residual p_min
-    repulsion out (for its test); ``normal`` one of NORMALS (``surface_normal``)."""
+    repulsion out (for its test); ``normal`` one of NORMALS (``surface_normal``); ``presence``
+    (rows and halo) scales each neighbour's pair weight (``neumann.presence``; None: 1)."""
     full, table = ghost_knots(lc.re_n / lc.l0, "kernel", lc.l0, lc.kc)
     # renormalised up to the missing fraction of a flat surface's second row (a moved
     # arrangement inside the water misses about as much), linear ghosts from half the top
     # row's: renormalising the top rows does not see p = 0 beyond them (526 1/s in still water)
     return _consistent(x, p, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc, full, table,
-                       table[0][1], 0.5 * table[0][-1], repulsion, normal_code(normal))
+                       table[0][1], 0.5 * table[0][-1], repulsion, normal_code(normal),
+                       presence)
 
 
 def normal_code(normal: str) -> bool:
@@ -116,7 +120,7 @@ def surface_normal(sx, sy, mxx, mxy, myy, renormalised=True):
 
 @numba.njit(cache=True)
 def _consistent(x, p, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, repulsion,
-                renormal):
+                renormal, presence=None):
     """Two passes over each row's neighbours within re (2D, c = |W'| / r):
 
     1. g = (D / m0) sum_j c (p_j - p_i) r_ij, the missing fraction max(0, full - sum_j c) /
@@ -147,6 +151,8 @@ def _consistent(x, p, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
                 continue
             r = np.sqrt(r2)
             c = _dw(r, re, kc) / r
+            if presence is not None:
+                c *= presence[j]
             dp = c * (p[j] - p[i])
             gx += dp * dx
             gy += dp * dy

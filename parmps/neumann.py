@@ -28,6 +28,11 @@ The matrix is no longer symmetric (the extrapolation rows are not the transpose 
 rows' wall columns), so the solver runs FGMRES with BoomerAMG.  Rows are scaled by the fluid
 rows' full diagonal so that the residual weighs both kinds alike.  Every neighbour needed is
 in the step's list (re_n and re_lap are within its radius), so the halo is unchanged.
+
+Above the water line ([mps] solids_above_water) a wall or dummy is left out as air
+(``air_solids``), kept with the extrapolation's linear continuation ("continued"), or weighed
+by its ``presence`` between the two ("blended"), so that the corner where the surface meets a
+wall does not switch as the water line passes a wall particle.
 """
 from __future__ import annotations
 
@@ -61,7 +66,7 @@ def radius_of_kind(re_n: float, re_lap: float) -> np.ndarray:
 
 @numba.njit(cache=True)
 def extrapolation_rows(x, kind, grow, solved, indptr, indices, re_of, q_of, scale, n_rows,
-                       kc=0.0):
+                       kc=0.0, presence=None):
     """CSR (global columns, sorted) of the extrapolation rows of the owned PPE particles with
     SOURCE_OF[kind] >= 0, in row order, times ``scale``, their right-hand sides b, and for
     every owned PPE row whether it is one of them.
@@ -119,6 +124,8 @@ def extrapolation_rows(x, kind, grow, solved, indptr, indices, re_of, q_of, scal
             dx = x[j, 0] - x[i, 0]
             dy = x[j, 1] - x[i, 1]
             w = _w(np.sqrt(dx * dx + dy * dy), re, kc)
+            if presence is not None and src != FLUID:
+                w *= presence[j]
             if w <= 0.0:
                 continue
             sw += w
@@ -204,6 +211,81 @@ def air_solids(x, kind, indptr, indices, re, q_of, depth, n_rows):
                 continue
             high = max(high, -(qx * dx + qy * dy) / qn)
         out[i] = high > -np.inf and high < -depth
+    return out
+
+
+#: [mps] solids_above_water = "blended": a wall's presence falls from 1 to 0 as its height
+#: above the water goes from 0 to this many spacings.
+BLEND_SPACINGS = 1.0
+#: Fluid this many spacings or more from a wall counts for its height with a penalty (up to
+#: 4 l0 at the radius), so that a fluid particle entering the radius changes nothing at once.
+BLEND_NEAR = 1.5
+
+
+@numba.njit(cache=True)
+def presence(x, kind, indptr, indices, re, q_of, l0, n_rows):
+    """Each owned wall's presence in its fluid neighbours' rows ([mps] solids_above_water =
+    "blended"; 1 for every other row, dummies get theirs from ``dummy_presence``): 1 for walls
+    with q = 0 or no fluid within re, else clip(1 - h / (BLEND_SPACINGS l0), 0, 1) with h the
+    wall's height above the water,
+
+        h_i = min_f [q^ . (r_f - r_i) + 4 l0 max(0, (r_if - r1) / (re - r1))^2],  r1 = BLEND_NEAR l0
+
+    over the fluid within re (q^ = q / |q|, down): 0 level with the fluid beside it.  On a
+    lattice at rest this is 1 or 0 exactly where ``air_solids`` says present or air (a wall
+    level with the top fluid row, and one a spacing above it with the top row at 1.41 l0), so
+    still water is the same; as the water line climbs a wall the next particle comes in
+    continuously instead of at once."""
+    out = np.ones(n_rows)
+    r1 = BLEND_NEAR * l0
+    for i in range(n_rows):
+        if SOURCE_OF[kind[i]] != FLUID:
+            continue
+        qx = q_of[kind[i], 0]
+        qy = q_of[kind[i], 1]
+        qn = np.hypot(qx, qy)
+        if qn <= 0.0:
+            continue
+        h = np.inf
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if kind[j] != FLUID:
+                continue
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            r2 = dx * dx + dy * dy
+            if r2 >= re * re:
+                continue
+            ramp = max(0.0, (np.sqrt(r2) - r1) / (re - r1))
+            h = min(h, (qx * dx + qy * dy) / qn + 4.0 * l0 * ramp * ramp)
+        if h < np.inf:
+            f = 1.0 - h / (BLEND_SPACINGS * l0)
+            out[i] = 0.0 if f < 1e-9 else 1.0 if f > 1.0 - 1e-9 else f   # (round-off at rest)
+    return out
+
+
+@numba.njit(cache=True)
+def dummy_presence(x, kind, phi, indptr, indices, n_rows):
+    """``presence`` of the owned dummies: that of the nearest wall of their own boundary in
+    their neighbour list (the wall row in front of them; walls and dummies do not move
+    relative to each other, so the choice never switches); phi of the walls covers rows and
+    halo, the other rows keep theirs."""
+    out = phi[:n_rows].copy()
+    for i in range(n_rows):
+        src = SOURCE_OF[kind[i]]
+        if src < 0 or src == FLUID:
+            continue
+        best = np.inf
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            if kind[j] != src:
+                continue
+            dx = x[j, 0] - x[i, 0]
+            dy = x[j, 1] - x[i, 1]
+            r2 = dx * dx + dy * dy
+            if r2 < best:
+                best = r2
+                out[i] = phi[j]
     return out
 
 

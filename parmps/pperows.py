@@ -29,7 +29,8 @@ def screening_diagonal(rho: float, alpha: float, dt: float, n0_lap: float, lam: 
 
 @numba.njit(cache=True)
 def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, diag_surface,
-             kernel=False, ghost_full=0.0, ghost_kappa=1.0, kc=0.0, ghost_table=None):
+             kernel=False, ghost_full=0.0, ghost_kappa=1.0, kc=0.0, ghost_table=None,
+             presence=None):
     """CSR of the negated PPE operator for the owned PPE particles, global column numbers, and
     <div u>_i at the same radius for the solved rows (0 elsewhere), from the same pairs.
 
@@ -63,6 +64,9 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
     ``freesurface.linear_ghost_table``, divided by l0) the ghosts extrapolate p_i linearly to
     zero at the water's edge instead: the diagonal grows by
     max(|sum_j c_ij r_ij| / d(m_i), full - sum_j c_ij), m_i the missing fraction.
+
+    ``presence`` (rows and halo; None: 1) scales each neighbour's pair weight: a solid part in
+    the air (``neumann.presence``) counts that much less as present, the ghosts the rest.
     """
     n_loc = 0
     for i in range(n_rows):
@@ -99,9 +103,13 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                 if kernel:              # |W'| / r for both: the kernel Laplacian
                     dist = np.sqrt(r2)
                     w = _dw(dist, re, kc) / dist
+                    if presence is not None:
+                        w *= presence[j]
                     sd += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) * w
                 else:
                     w = _w(np.sqrt(r2), re, kc)
+                    if presence is not None:
+                        w *= presence[j]
                     sd += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) / r2 * w
                 present += w
                 sx += w * dx

@@ -72,7 +72,8 @@ class Registry(Mapping[str, Scheme]):
 
 
 #: <grad p> at x* for the owned rows, from the short (re_n) list.
-GRADIENTS = Registry("gradient", "fn(x, p, sp, si, lc, n_rows, surface_normal) -> (n_rows, 2)")
+GRADIENTS = Registry("gradient", "fn(x, p, sp, si, lc, n_rows, surface_normal, presence) -> "
+                                 "(n_rows, 2)")
 #: <div u*> for the PPE source of the owned rows; ``ppe_div`` is the divergence ``ppe_rows``
 #: computed from the Laplacian's pairs (at no extra cost).
 DIVERGENCES = Registry("divergence", "fn(x, u, sp, si, lc, n_rows, ppe_div) -> (n_rows,)")
@@ -110,16 +111,17 @@ def _gradient_ghost(x, p, sp, si, lc, n_rows, *_):
                         "on any arrangement, with the p_min repulsion of the pressure less its "
                         "linear part and the linear ghosts at the surface (parmps.consistent: "
                         "still water's position stiffness no longer grows)")
-def _gradient_consistent(x, p, sp, si, lc, n_rows, normal="kernel", *_):
-    return gradient_consistent(x, p, sp, si, lc, n_rows, normal)
+def _gradient_consistent(x, p, sp, si, lc, n_rows, normal="kernel", presence=None, *_):
+    return gradient_consistent(x, p, sp, si, lc, n_rows, normal, presence)
 
 
 @GRADIENTS.register("linear", weights="kernel", radius="re_n",
                     doc="the consistent gradient without its p_min repulsion: exact for "
                         "linear fields, nothing else (for position_correction, which takes "
                         "over the repulsion's job of keeping particles apart)")
-def _gradient_linear(x, p, sp, si, lc, n_rows, normal="kernel", *_):
-    return consistent_rows(x, p, sp, si, lc, n_rows, repulsion=False, normal=normal)[0]
+def _gradient_linear(x, p, sp, si, lc, n_rows, normal="kernel", presence=None, *_):
+    return consistent_rows(x, p, sp, si, lc, n_rows, repulsion=False, normal=normal,
+                           presence=presence)[0]
 
 
 @DIVERGENCES.register("laplacian", weights="mps", radius="re_lap",

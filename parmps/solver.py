@@ -70,6 +70,7 @@ class Local:
     sp: np.ndarray = None
     air: np.ndarray = None           # solids above the water (Neumann walls), owned + halo
     si: np.ndarray = None
+    presence: np.ndarray = None      # pair-weight factor of a solid at the water line, or None
 
 
 class Simulation:
@@ -381,6 +382,13 @@ class Simulation:
             if mp.solids_above_water == "air":
                 free[nm.air_solids(loc.x, loc.kind, loc.indptr, loc.indices, lc.re_lap,
                                    self.q_of_kind, nm.AIR_DEPTH * self.l0, loc.n_own)] = nm.AIR
+            elif mp.solids_above_water == "blended":
+                phi = nm.presence(loc.x, loc.kind, loc.indptr, loc.indices, lc.re_lap,
+                                  self.q_of_kind, self.l0, loc.n_own)
+                phi = nm.dummy_presence(loc.x, loc.kind, self._with_halo(presence=phi)[
+                    "presence"], loc.indptr, loc.indices, loc.n_own)
+                free[phi <= 0.0] = nm.AIR
+                loc.presence = self._with_halo(presence=phi)["presence"]
             if mp.dry_solids == "air":      # walls first, then the dummies behind them
                 for wall_kinds in (_IS_WALL, ~_IS_WALL):
                     solved = self._with_halo(solved=free)["solved"]
@@ -416,7 +424,7 @@ class Simulation:
         ip, cols, vals, div = pr.ppe_rows(loc.x, u_div, loc.grow, solved, loc.indptr,
                                           loc.indices, lc.re_lap, n_lap, n_own, diag_extra,
                                           lc.n0_lap, kernel_lap, *self.ghost, lc.kc,
-                                          self.ghost_table)
+                                          self.ghost_table, loc.presence)
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         gamma = self.gamma_of_kind[loc.kind[:n_own]]
         if self.ghost_surface:      # no density term where the support is cut by the surface
@@ -428,7 +436,7 @@ class Simulation:
             loc.air = solved == nm.AIR
             ip2, cols2, vals2, b, take = nm.extrapolation_rows(
                 loc.x, loc.kind, loc.grow, solved, loc.indptr, loc.indices, self.re_of_kind,
-                self.q_of_kind, n_lap, n_own, lc.kc)
+                self.q_of_kind, n_lap, n_own, lc.kc, loc.presence)
             ip, cols, vals = nm.replace_rows(ip, cols, vals, ip2, cols2, vals2, take)
             ext = loc.is_ppe & (nm.SOURCE_OF[loc.kind[:n_own]] >= 0)
             rhs_all[ext] = b
@@ -468,7 +476,7 @@ class Simulation:
         P, lc, dt, n_own = self.parts, self.lc, self.dt, loc.n_own
         p_own = np.zeros(n_own)
         p_own[loc.is_ppe] = np.maximum(p_rows, 0.0)
-        if self.neumann and self.case.mps.solids_above_water == "continued":
+        if self.neumann and self.case.mps.solids_above_water != "air":
             # the gradient reads the solids' linear continuation (negative above the water)
             solid = loc.is_ppe & (P["kind"] != FLUID)
             p_own[solid] = p_rows[solid[loc.is_ppe]]
@@ -489,7 +497,8 @@ class Simulation:
         sp, si = loc.sp, loc.si
         if self.neumann:            # the solids above the water are not there
             sp, si = nm.without(sp, si, loc.air, n_own)
-        grad = self.gradient(loc.x, p, sp, si, lc, n_own, self.case.mps.surface_normal)
+        grad = self.gradient(loc.x, p, sp, si, lc, n_own, self.case.mps.surface_normal,
+                             loc.presence)
         fluid_own = P["kind"] == FLUID
         du = np.zeros((n_own, 2))
         du[fluid_own] = -dt / self.rho * grad[fluid_own]
