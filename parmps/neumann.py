@@ -219,13 +219,17 @@ def air_solids(x, kind, indptr, indices, re, q_of, depth, n_rows):
 BLEND_SPACINGS = 1.0
 #: Fluid this many spacings or more from a wall counts for its height with a penalty (up to
 #: 4 l0 at the radius), so that a fluid particle entering the radius changes nothing at once.
-BLEND_NEAR = 1.5
+#: Nearer fluid counts in full, as for ``air_solids``: a wall facing down (a keel, a flat
+#: bottom) is wet through the fluid beside it at its own height, not only the fluid below.
+BLEND_NEAR = 3.0
 
 
 @numba.njit(cache=True)
 def presence(x, kind, indptr, indices, re, q_of, l0, n_rows):
-    """Each owned wall's presence in its fluid neighbours' rows ([mps] solids_above_water =
-    "blended"; 1 for every other row, dummies get theirs from ``dummy_presence``): 1 for walls
+    """Each owned tank wall's presence in its fluid neighbours' rows ([mps] solids_above_water
+    = "blended"; 1 for every other row, dummies get theirs from ``dummy_presence``, a body's
+    walls keep the "air" rule: a free hull released above its draft lost its whole pressure
+    within 0.23 s with them blended, twenty-third session): 1 for walls
     with q = 0 or no fluid within re, else clip(1 - h / (BLEND_SPACINGS l0), 0, 1) with h the
     wall's height above the water,
 
@@ -239,7 +243,7 @@ def presence(x, kind, indptr, indices, re, q_of, l0, n_rows):
     out = np.ones(n_rows)
     r1 = BLEND_NEAR * l0
     for i in range(n_rows):
-        if SOURCE_OF[kind[i]] != FLUID:
+        if kind[i] != WALL:            # tank walls only: a body keeps ``air_solids``
             continue
         qx = q_of[kind[i], 0]
         qy = q_of[kind[i], 1]

@@ -379,10 +379,12 @@ class Simulation:
             free[loc.is_ppe & ~lap_rows] = nm.EXTRAPOLATED
             # the body's wall condition (RigidBody.wall_acceleration: none for a free body)
             self.q_of_kind[BODY] = self.rho * (self.g - self.body.wall_acceleration())
-            if mp.solids_above_water == "air":
-                free[nm.air_solids(loc.x, loc.kind, loc.indptr, loc.indices, lc.re_lap,
-                                   self.q_of_kind, nm.AIR_DEPTH * self.l0, loc.n_own)] = nm.AIR
-            elif mp.solids_above_water == "blended":
+            air = nm.air_solids(loc.x, loc.kind, loc.indptr, loc.indices, lc.re_lap,
+                                self.q_of_kind, nm.AIR_DEPTH * self.l0, loc.n_own)
+            if mp.solids_above_water != "air":      # the tank's solids only: a body keeps it
+                air &= loc.kind[:loc.n_own] >= BODY
+            free[air] = nm.AIR
+            if mp.solids_above_water == "blended":
                 phi = nm.presence(loc.x, loc.kind, loc.indptr, loc.indices, lc.re_lap,
                                   self.q_of_kind, self.l0, loc.n_own)
                 phi = nm.dummy_presence(loc.x, loc.kind, self._with_halo(presence=phi)[
@@ -477,8 +479,10 @@ class Simulation:
         p_own = np.zeros(n_own)
         p_own[loc.is_ppe] = np.maximum(p_rows, 0.0)
         if self.neumann and self.case.mps.solids_above_water != "air":
-            # the gradient reads the solids' linear continuation (negative above the water)
-            solid = loc.is_ppe & (P["kind"] != FLUID)
+            # the gradient reads the tank solids' linear continuation (negative above the
+            # water); a body keeps the air rule and its clipped pressure (unclipped at a free
+            # hull's moving water line, the pool's pressure collapsed within 0.3 s)
+            solid = loc.is_ppe & ((P["kind"] == WALL) | (P["kind"] == DUMMY))
             p_own[solid] = p_rows[solid[loc.is_ppe]]
             p = self._with_halo(p=p_own)["p"]
             p_own = np.maximum(p_own, 0.0)
