@@ -178,6 +178,30 @@ def replace_rows(ip, cols, vals, ip2, cols2, vals2, take):
 
 
 
+@numba.njit(cache=True, inline="always")
+def height_above_fluid(x, kind, indptr, indices, i, re, qx, qy, qn, r1, pen):
+    """min over the fluid f within re of solid i of q^ . (r_f - r_i) + pen max(0, (r_if - r1) /
+    (re - r1))^2 (q^ = q / qn, down): i's height above the highest fluid near it, the fluid from
+    r1 on counting with a penalty rising to ``pen`` at re (none with pen = 0); inf if no fluid
+    lies within re."""
+    h = np.inf
+    for k in range(indptr[i], indptr[i + 1]):
+        j = indices[k]
+        if kind[j] != FLUID:
+            continue
+        dx = x[j, 0] - x[i, 0]
+        dy = x[j, 1] - x[i, 1]
+        r2 = dx * dx + dy * dy
+        if r2 >= re * re:
+            continue
+        up = (qx * dx + qy * dy) / qn
+        if pen > 0.0:
+            ramp = max(0.0, (np.sqrt(r2) - r1) / (re - r1))
+            up += pen * ramp * ramp
+        h = min(h, up)
+    return h
+
+
 @numba.njit(cache=True)
 def air_solids(x, kind, indptr, indices, re, q_of, depth, n_rows):
     """Owned walls and dummies above the water: some fluid lies within re, all of it more
@@ -200,17 +224,8 @@ def air_solids(x, kind, indptr, indices, re, q_of, depth, n_rows):
         qn = np.hypot(qx, qy)
         if qn <= 0.0:
             continue
-        high = -np.inf                 # max over the fluid of q^ . (r_i - r_f)
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            if kind[j] != FLUID:
-                continue
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
-            if dx * dx + dy * dy >= re * re:
-                continue
-            high = max(high, -(qx * dx + qy * dy) / qn)
-        out[i] = high > -np.inf and high < -depth
+        h = height_above_fluid(x, kind, indptr, indices, i, re, qx, qy, qn, re, 0.0)
+        out[i] = h < np.inf and h > depth
     return out
 
 
@@ -241,7 +256,6 @@ def presence(x, kind, indptr, indices, re, q_of, l0, n_rows):
     still water is the same; as the water line climbs a wall the next particle comes in
     continuously instead of at once."""
     out = np.ones(n_rows)
-    r1 = BLEND_NEAR * l0
     for i in range(n_rows):
         if kind[i] != WALL:            # tank walls only: a body keeps ``air_solids``
             continue
@@ -250,18 +264,8 @@ def presence(x, kind, indptr, indices, re, q_of, l0, n_rows):
         qn = np.hypot(qx, qy)
         if qn <= 0.0:
             continue
-        h = np.inf
-        for k in range(indptr[i], indptr[i + 1]):
-            j = indices[k]
-            if kind[j] != FLUID:
-                continue
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
-            r2 = dx * dx + dy * dy
-            if r2 >= re * re:
-                continue
-            ramp = max(0.0, (np.sqrt(r2) - r1) / (re - r1))
-            h = min(h, (qx * dx + qy * dy) / qn + 4.0 * l0 * ramp * ramp)
+        h = height_above_fluid(x, kind, indptr, indices, i, re, qx, qy, qn,
+                               BLEND_NEAR * l0, 4.0 * l0)
         if h < np.inf:
             f = 1.0 - h / (BLEND_SPACINGS * l0)
             out[i] = 0.0 if f < 1e-9 else 1.0 if f > 1.0 - 1e-9 else f   # (round-off at rest)

@@ -478,16 +478,15 @@ class Simulation:
         P, lc, dt, n_own = self.parts, self.lc, self.dt, loc.n_own
         p_own = np.zeros(n_own)
         p_own[loc.is_ppe] = np.maximum(p_rows, 0.0)
+        p_grad = p_own
         if self.neumann and self.case.mps.solids_above_water != "air":
             # the gradient reads the tank solids' linear continuation (negative above the
             # water); a body keeps the air rule and its clipped pressure (unclipped at a free
             # hull's moving water line, the pool's pressure collapsed within 0.3 s)
             solid = loc.is_ppe & ((P["kind"] == WALL) | (P["kind"] == DUMMY))
-            p_own[solid] = p_rows[solid[loc.is_ppe]]
-            p = self._with_halo(p=p_own)["p"]
-            p_own = np.maximum(p_own, 0.0)
-        else:
-            p = self._with_halo(p=p_own)["p"]
+            p_grad = p_own.copy()
+            p_grad[solid] = p_rows[solid[loc.is_ppe]]
+        p = self._with_halo(p=p_grad)["p"]
         if not self.neumann:        # (Neumann walls and dummies were solved with the fluid)
             if not self.walls_solved:
                 rg = self.rho * self.g
