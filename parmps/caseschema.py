@@ -314,6 +314,13 @@ class Solver:
                         doc="steps a preconditioner (BoomerAMG hierarchy) is reused for, rows "
                             "mapped by particle; rebuilt sooner when the KSP needs 2 more "
                             "iterations than with a fresh one (1: rebuilt every step)")
+    amg_drop: float = _f(0.35, lo=0.0, hi=1.0, hi_open=True,
+                         doc="BoomerAMG is built on the PPE matrix without its weak entries: "
+                             "each row keeps those of at least amg_drop x its largest "
+                             "off-diagonal magnitude, the rest added to the diagonal; the "
+                             "Krylov solve still uses the full matrix (0: built on the full "
+                             "matrix; with CG, whose rows are symmetric, always on the full "
+                             "matrix)")
     petsc_options: dict = _f({}, kind=dict,
                              doc="extra PETSc options under the ppe_ prefix, e.g. "
                                  "{ pc_hypre_boomeramg_strong_threshold = \"0.5\" }")

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .pperows import split_rows
+from .pperows import split_rows, weak_dropped
 
 PREFIX = "ppe_"
 
@@ -209,7 +209,7 @@ class PressureSolver:
     REBUILD_EXTRA = 2
 
     def __init__(self, comm, rtol: float, max_it: int, options: dict | None = None,
-                 reuse: int = 1) -> None:
+                 reuse: int = 1, drop: float = 0.0) -> None:
         init_petsc()
         from petsc4py import PETSc
         self.PETSc = PETSc
@@ -218,8 +218,10 @@ class PressureSolver:
         self.rtol, self.max_it = rtol, max_it
         self.atol = 1e-50          # absolute tolerance on the residual's 2-norm (Pa x W sums)
         self.reuse = max(1, int(reuse))
+        self.drop = float(drop)    # [solver] amg_drop: 0 builds the hierarchy on A itself
         self.ksp = None
         self.A = None
+        self.P = None              # the preconditioner's matrix (None: A)
         self._csr = None
         self._old = None           # (ksp, A, csr, x, y) of the hierarchy being reused
         self._pending = None       # (stats, reused, scatter) of a solve(keep=True)
@@ -256,17 +258,32 @@ class PressureSolver:
         # values row by row.  On several ranks as the owned-column block plus the rest.
         csr = (indptr.astype(PETSc.IntType, copy=False), cols.astype(PETSc.IntType, copy=False),
                np.ascontiguousarray(vals, dtype=PETSc.ScalarType))
+        self.A, self._csr = self._aij(n_local, csr, first_row)
+        if self.drop > 0.0 and self._krylov_takes_any_preconditioner():
+            self.P, self._pcsr = self._aij(n_local, weak_dropped(*csr, first_row, self.drop),
+                                           first_row)
+        self.ev_assemble.end()
+
+    def _krylov_takes_any_preconditioner(self) -> bool:
+        """False for CG: the dropped rows are not symmetric (a pair can be weak in one row and
+        strong in the other), and CG with a non-symmetric preconditioner can stall.  The
+        matrices CG gets (walls without Neumann rows) keep the hierarchy on A itself."""
+        ksp_type = self.PETSc.Options().getString(PREFIX + "ksp_type", "cg")
+        return ksp_type not in ("cg", "pipecg", "cr", "minres", "symmlq")
+
+    def _aij(self, n_local: int, csr: tuple, first_row: int):
+        """(matrix, the arrays it holds in place) from a rank's CSR rows with global columns."""
+        PETSc = self.PETSc
+        csr = tuple(np.ascontiguousarray(a, dtype=t) for a, t in
+                    zip(csr, (PETSc.IntType, PETSc.IntType, PETSc.ScalarType)))
         if self.comm.size > 1:
-            lo = first_row
-            dp, dc, dv, opp, oc, ov = split_rows(*csr, lo, lo + n_local)
+            dp, dc, dv, opp, oc, ov = split_rows(*csr, first_row, first_row + n_local)
             csr = ((dp, dc, dv), (opp, oc, ov))
         A = PETSc.Mat().createAIJWithArrays(size=((n_local, None), (n_local, None)), csr=csr,
                                             comm=self.comm)
-        self._csr = csr
         A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         A.assemble()
-        self.A = A
-        self.ev_assemble.end()
+        return A, csr
 
     def _set_product(self, n_local: int, indptr: np.ndarray, cols: np.ndarray,
                      vals: np.ndarray, product: tuple) -> None:
@@ -337,7 +354,7 @@ class PressureSolver:
         else:
             self._drop_old()
             ksp = self.ksp = self._new_ksp()
-            ksp.setOperators(A)
+            ksp.setOperators(A, A if self.P is None else self.P)
             ksp.setUp()
         self.ev_setup.end()
         t2 = time.perf_counter()
@@ -400,9 +417,9 @@ class PressureSolver:
             self._release()
         elif self.reuse > 1:
             # keep this step's KSP (its hierarchy) and matrix for the next steps
-            self._old = (self.ksp, self.A, self._csr, self.A.createVecRight(),
-                         self.A.createVecRight())
-            self.ksp, self.A, self._csr = None, None, None
+            self._old = (self.ksp, self.A, (self._csr, self.P, self._pcsr),
+                         self.A.createVecRight(), self.A.createVecRight())
+            self.ksp, self.A, self._csr, self.P, self._pcsr = None, None, None, None, None
             self._age, self._its0, self._stale = 1, st.iterations, False
         else:
             self._release()
@@ -425,9 +442,10 @@ class PressureSolver:
 
     def _drop_old(self) -> None:
         if self._old is not None:
-            ksp, A, _, xo, yo = self._old
-            for obj in (xo, yo, ksp, A):
-                obj.destroy()
+            ksp, A, (_, P, _), xo, yo = self._old
+            for obj in (xo, yo, ksp, A, P):
+                if obj is not None:
+                    obj.destroy()
             self._old = None
 
     def _release(self) -> None:
@@ -435,6 +453,10 @@ class PressureSolver:
         if self.ksp is not None:
             self.ksp.destroy()
             self.ksp = None
+        if self.P is not None:
+            self.P.destroy()
+            self.P = None
+            self._pcsr = None
         if self.A is not None:
             self.A.destroy()
             self.A = None

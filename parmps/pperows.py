@@ -199,3 +199,44 @@ def rows_of(indptr, indices, keep):
         if keep[i]:
             out[ptr[i]:ptr[i + 1]] = indices[indptr[i]:indptr[i + 1]]
     return ptr, out
+
+
+@numba.njit(cache=True)
+def weak_dropped(indptr, cols, vals, first_row, theta):
+    """The preconditioning matrix's rows: each row of (indptr, cols, vals) (global columns, row i
+    is global row first_row + i) keeps its diagonal and the entries with |a_ij| >= theta
+    max_k!=i |a_ik|; the dropped entries are added to the diagonal, so every row sum (the
+    strength of the row's free-surface coupling, zero for an interior Laplacian row) stays.
+
+    Why: the re = 4 l0 Laplacian has about 45 entries a row, most of them weak (with the c1
+    kernel W(2 l0) is 0.28 of W(l0)); BoomerAMG built on the short-range part is several times
+    cheaper to set up and to apply, and as a preconditioner for the full matrix it costs a few
+    more Krylov iterations but none of the accuracy (the residual is the full matrix's)."""
+    n = indptr.shape[0] - 1
+    ptr = np.zeros(n + 1, np.int32)
+    # one pass, each row read twice while it is in cache; the output is cut to size after
+    out_c = np.empty(indptr[n], np.int32)
+    out_v = np.empty(indptr[n])
+    a = 0
+    for i in range(n):
+        me = first_row + i
+        big = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            if cols[k] != me and abs(vals[k]) > big:
+                big = abs(vals[k])
+        cut = theta * big
+        lump = 0.0
+        d = -1
+        for k in range(indptr[i], indptr[i + 1]):
+            if cols[k] == me:
+                d = a
+            elif abs(vals[k]) < cut:
+                lump += vals[k]
+                continue
+            out_c[a] = cols[k]
+            out_v[a] = vals[k]
+            a += 1
+        if d >= 0:
+            out_v[d] += lump
+        ptr[i + 1] = a
+    return ptr, out_c[:a].copy(), out_v[:a].copy()

@@ -133,7 +133,8 @@ class Simulation:
         self.diffusion = DIFFUSION[m.shifting_form]
         self.c0 = concentration_norm(self.l0, self.lc.re_n)
         self.ppe = PressureSolver(comm, case.solver.rtol, case.solver.max_it,
-                                  ppe_options(case), case.solver.amg_reuse)
+                                  ppe_options(case), case.solver.amg_reuse,
+                                  case.solver.amg_drop)
         self.clock = PhaseClock(log_event)
         self.step_no = 0
         self.t = 0.0

@@ -3,7 +3,7 @@
 
     python scripts/bench.py [CASE] [--steps N] [--warmup W] [--ranks 1,2] [--spacing 0.005,0.0025]
                             [--petsc="-ppe_pc_type gamg"] [--scheme consistent,classic]
-                            [--json PATH]
+                            [--vary SECTION.KEY=V1,V2] [--json PATH]
 
 For each rank count the case runs W warm-up steps (numba compilation, first AMG set-up) and then
 N timed steps under mpirun; rank 0 prints particles, seconds per step split by phase (maximum
@@ -11,7 +11,8 @@ over ranks), KSP iterations, the ratio step / (AMG setup + KSP solve), peak memo
 projected wall time to the case's t_end.  ``--petsc`` passes PETSc options to the runs (as
 PETSC_OPTIONS), e.g. another preconditioner for the same matrices; ``--scheme`` runs the case
 with each named [mps] preset in turn (issue #14's cost target: the default's step against the
-classic scheme's, measured in one run).  Not a test: it prints figures.
+classic scheme's, measured in one run); ``--vary`` runs it with each value of one case key in
+turn (e.g. ``--vary solver.amg_drop=0,0.35``).  Not a test: it prints figures.
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def worker(case_path: str, steps: int, warmup: int, out_json: str, spacing: float,
-           scheme: str = "") -> None:
+           scheme: str = "", setting: str = "") -> None:
     sys.path.insert(0, ROOT)
     from mpi4py import MPI
 
@@ -41,6 +42,11 @@ def worker(case_path: str, steps: int, warmup: int, out_json: str, spacing: floa
         case = replace_case(case, domain={"spacing": spacing}, time={"dt": case.time.dt * scale})
     if scheme:        # the same case with another [mps] scheme preset (its other keys drop)
         case = replace_case(case, mps={"scheme": scheme})
+    if setting:       # one key of the case changed: section.key=value (a TOML value)
+        import tomllib
+        key, val = setting.split("=", 1)
+        section, name = key.split(".", 1)
+        case = replace_case(case, **{section: {name: tomllib.loads(f"v = {val}")["v"]}})
     sim = Simulation(case, comm)
     sim.initialise()
     counts = sim.global_counts()
@@ -95,20 +101,26 @@ def main() -> int:
                                                   "the case with, e.g. consistent,classic "
                                                   "(the cost of one against the other in one "
                                                   "run); default: the case's own")
+    ap.add_argument("--vary", default="", help="one case key and the values to run it with, "
+                                               "e.g. solver.amg_drop=0,0.35")
+    ap.add_argument("--set", default="", help=argparse.SUPPRESS)
     ap.add_argument("--json", help="also write the figures as JSON here")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.worker:
-        worker(a.case, a.steps, a.warmup, a.worker, float(a.spacing or 0), a.scheme)
+        worker(a.case, a.steps, a.warmup, a.worker, float(a.spacing or 0), a.scheme, a.set)
         return 0
     env = dict(os.environ, OMP_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1",
                OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", NUMBA_NUM_THREADS="1")
     if a.petsc:
         env["PETSC_OPTIONS"] = (env.get("PETSC_OPTIONS", "") + " " + a.petsc).strip()
     results: dict[str, dict] = {}
-    runs = [(float(v) if v else 0.0, sc) for v in (a.spacing.split(",") if a.spacing else [""])
-            for sc in (a.scheme.split(",") if a.scheme else [""])]
-    for sp, scheme in runs:
+    key, _, vals = a.vary.partition("=")
+    settings = [f"{key}={v}" for v in vals.split(",")] if a.vary else [""]
+    runs = [(float(v) if v else 0.0, sc, st)
+            for v in (a.spacing.split(",") if a.spacing else [""])
+            for sc in (a.scheme.split(",") if a.scheme else [""]) for st in settings]
+    for sp, scheme, setting in runs:
         base = None
         for n in [int(r) for r in a.ranks.split(",")]:
             tmp = f"/tmp/parmps-bench-{os.getpid()}-{n}.json"
@@ -118,6 +130,8 @@ def main() -> int:
                 cmd += ["--spacing", str(sp)]
             if scheme:
                 cmd += ["--scheme", scheme]
+            if setting:
+                cmd += ["--set", setting]
             subprocess.run(cmd, check=True, env=env)
             with open(tmp) as fh:
                 r = json.load(fh)
@@ -125,9 +139,12 @@ def main() -> int:
             base = base or (r if n == 1 else None)
             r["speedup"] = base["step_s"] / r["step_s"] if base else None
             r["petsc_options"] = a.petsc
-            results[f"{r['spacing']:g}m/{n}" + (f"/{scheme}" if scheme else "")] = r
+            r["setting"] = setting
+            results[f"{r['spacing']:g}m/{n}" + (f"/{scheme}" if scheme else "")
+                    + (f"/{setting}" if setting else "")] = r
             ph = "  ".join(f"{k} {v * 1e3:.1f}" for k, v in r["phases_s"].items())
-            print(f"{os.path.relpath(a.case, ROOT)} ({r['scheme']}) at {r['spacing'] * 1e3:g} mm, "
+            print(f"{os.path.relpath(a.case, ROOT)} ({r['scheme']}"
+                  + (f", {setting}" if setting else "") + f") at {r['spacing'] * 1e3:g} mm, "
                   f"{r['particles']} particles, ranks {n}: step {r['step_s']:.3f} s, AMG setup "
                   f"+ KSP solve {r['ppe_s']:.3f} s, ratio {r['ratio']:.2f}, KSP its "
                   f"{r['ksp_iterations']:.1f}, peak RSS {r['peak_rss_mib']:.0f} MiB "

@@ -406,3 +406,42 @@ def test_ghost_gradient_is_exact_for_a_hydrostatic_field_up_to_the_surface(kerne
     np.testing.assert_allclose(gradient_ghost(x, q, ip, ind, c, n)[inside],
                                op.gradient_kernel(x, q, ip, ind, c.re_n, c.m0, n, kc)[inside],
                                atol=1e-12)
+
+
+def test_preconditioner_rows_keep_the_short_range_stencil_and_every_row_sum():
+    """pperows.weak_dropped at the default [solver] amg_drop: on the lattice an interior row of
+    the re = 4 l0 Laplacian (c1 kernel: W(sqrt 2 l0) / W(l0) = 0.60, W(2 l0) / W(l0) = 0.28)
+    keeps its diagonal and the 8 neighbours within sqrt 2 l0 of its 45 (44 neighbours within
+    4 l0), the compact 9-point stencil; on a jittered arrangement (global columns offset as on
+    a second rank) every kept entry is at least amg_drop x its row's largest off-diagonal,
+    every dropped one below, and each row sum is unchanged (the dropped entries went to the
+    diagonal)."""
+    import scipy.sparse as sp
+
+    from parmps.config import MPS, Solver
+    from parmps.kernel import KERNEL_TANGENT
+    theta = Solver().amg_drop
+    kc = KERNEL_TANGENT[MPS().kernel]
+    for x, first in ((_lattice(), 0), (_jittered(20)[0], 1000)):
+        c = lattice_constants(L0, 2.1, 4.0, kc=kc)
+        n = len(x)
+        ip, ind = neighbor_lists(x, n, c.re_lap + 0.5 * L0)
+        grow = np.arange(n, dtype=np.int64) + first
+        rows, cols, vals, _ = pr.ppe_rows(x, np.zeros_like(x), grow, np.ones(n, bool), ip,
+                                          ind, c.re_lap, c.n0_lap, n, 0.0, 1.0, kc=kc)
+        rp, rc, rv = pr.weak_dropped(rows, cols, vals, first, theta)
+        a = sp.csr_matrix((vals, cols - first, rows), shape=(n, n))
+        b = sp.csr_matrix((rv, rc - first, rp), shape=(n, n))
+        assert np.allclose(np.asarray(a.sum(axis=1)).ravel(), np.asarray(b.sum(axis=1)).ravel(),
+                           rtol=0, atol=1e-12 * abs(a).max())
+        off = abs(a - sp.diags(a.diagonal())).tocsr()
+        big = off.max(axis=1).toarray().ravel()
+        kept = (b != 0).toarray() & ~np.eye(n, dtype=bool)
+        strong = (off.toarray() >= theta * big[:, None]) & (off.toarray() > 0)
+        assert (kept == strong).all()
+        assert (b.diagonal() != 0).all()
+        if first == 0:
+            assert rows[1] - rows[0] >= 1 + len(lattice_offsets(L0, 4.0 * L0)) == 45
+            assert rp[1] - rp[0] == 9
+            r = np.linalg.norm(x[rc[:rp[1]]] - x[0], axis=1)
+            assert r.max() == pytest.approx(np.sqrt(2) * L0)

@@ -68,3 +68,18 @@ def test_reused_preconditioner_gives_the_same_solution_with_fewer_setups(tight):
     assert built1.sum() == steps
     assert steps / 4 <= built4 < steps / 2          # at most every 4th step, sooner if needed
     assert np.abs(fy4 - fy1).max() <= 1e-6 * np.abs(fy1).max()
+
+
+def test_hierarchy_on_the_short_range_matrix_gives_the_same_solution(tight):
+    """[solver] amg_drop (default 0.35): BoomerAMG built on the PPE matrix without its weak
+    entries preconditions the full matrix, whose residual the KSP still drives to rtol; at a
+    tight tolerance the force over the first 75 steps is that of the hierarchy built on the
+    full matrix (amg_drop = 0), and the cheaper hierarchy needs more iterations (it is a
+    poorer approximation of the full operator's inverse)."""
+    steps = 75
+    case = _case()
+    assert case.solver.amg_drop > 0
+    fy0, _, its0, _ = _run(replace_case(case, solver={"rtol": 1e-10, "amg_drop": 0.0}), steps)
+    fy, its = tight[0][:steps], tight[2][:steps]
+    assert np.abs(fy0 - fy).max() <= 1e-6 * np.abs(fy).max()
+    assert its.mean() > its0.mean()
