@@ -126,10 +126,11 @@ def _subset(x, indptr, indices, n_rows, cutoff):
     out = np.empty(indices.shape[0], np.int32)
     k = 0
     for i in range(n_rows):
+        xi, yi = x[i, 0], x[i, 1]      # in registers: the stores below would reload them
         for s in range(indptr[i], indptr[i + 1]):
             j = indices[s]
-            dx = x[j, 0] - x[i, 0]
-            dy = x[j, 1] - x[i, 1]
+            dx = x[j, 0] - xi
+            dy = x[j, 1] - yi
             if dx * dx + dy * dy < c2:
                 out[k] = j
                 k += 1

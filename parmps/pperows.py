@@ -12,7 +12,6 @@ import numpy as np
 
 from .kernel import dw as _dw
 from .kernel import w as _w
-from .operators import _offset
 
 
 def screening_diagonal(rho: float, alpha: float, dt: float, n0_lap: float, lam: float,
@@ -94,9 +93,14 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
             present = 0.0
             sx = 0.0
             sy = 0.0
+            # row i's own values held in registers: the stores into cols / vals below would
+            # otherwise make the compiler reload them for every pair (it cannot rule out that
+            # vals and x overlap)
+            xi, yi, ui0, ui1 = x[i, 0], x[i, 1], u[i, 0], u[i, 1]
             for k in range(indptr[i], indptr[i + 1]):
                 j = indices[k]
-                dx, dy = _offset(x, i, j)
+                dx = x[j, 0] - xi
+                dy = x[j, 1] - yi
                 r2 = dx * dx + dy * dy
                 if r2 >= re2 or solved[j] == 3:     # (3: a solid in the air, not there)
                     continue
@@ -105,12 +109,12 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                     w = _dw(dist, re, kc) / dist
                     if presence is not None:
                         w *= presence[j]
-                    sd += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) * w
+                    sd += ((u[j, 0] - ui0) * dx + (u[j, 1] - ui1) * dy) * w
                 else:
                     w = _w(np.sqrt(r2), re, kc)
                     if presence is not None:
                         w *= presence[j]
-                    sd += ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy) / r2 * w
+                    sd += ((u[j, 0] - ui0) * dx + (u[j, 1] - ui1) * dy) / r2 * w
                 present += w
                 sx += w * dx
                 sy += w * dy
