@@ -29,7 +29,7 @@ def screening_diagonal(rho: float, alpha: float, dt: float, n0_lap: float, lam: 
 @numba.njit(cache=True)
 def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, diag_surface,
              kernel=False, ghost_full=0.0, ghost_kappa=1.0, kc=0.0, ghost_table=None,
-             presence=None):
+             presence=None, with_div=True):
     """CSR of the negated PPE operator for the owned PPE particles, global column numbers, and
     <div u>_i at the same radius for the solved rows (0 elsewhere), from the same pairs.
 
@@ -66,6 +66,9 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
 
     ``presence`` (rows and halo; None: 1) scales each neighbour's pair weight: a solid part in
     the air (``neumann.presence``) counts that much less as present, the ghosts the rest.
+
+    ``with_div`` False leaves the divergence out (zeros; a division and four products a pair):
+    only [mps] divergence = "laplacian" reads it.
     """
     n_loc = 0
     for i in range(n_rows):
@@ -109,12 +112,14 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                     w = _dw(dist, re, kc) / dist
                     if presence is not None:
                         w *= presence[j]
-                    sd += ((u[j, 0] - ui0) * dx + (u[j, 1] - ui1) * dy) * w
+                    if with_div:
+                        sd += ((u[j, 0] - ui0) * dx + (u[j, 1] - ui1) * dy) * w
                 else:
                     w = _w(np.sqrt(r2), re, kc)
                     if presence is not None:
                         w *= presence[j]
-                    sd += ((u[j, 0] - ui0) * dx + (u[j, 1] - ui1) * dy) / r2 * w
+                    if with_div:
+                        sd += ((u[j, 0] - ui0) * dx + (u[j, 1] - ui1) * dy) / r2 * w
                 present += w
                 sx += w * dx
                 sy += w * dy

@@ -91,6 +91,8 @@ class Simulation:
                                     bin_width=self.l0)
         self.gradient = GRADIENTS[m.gradient].fn
         self.divergence = DIVERGENCES[m.divergence].fn
+        # only the PPE operator's own divergence reads the one ppe_rows can fuse into its pass
+        self.fused_div = DIVERGENCES[m.divergence].radius == "re_lap"
         self.source = SOURCES[m.source].fn
         tau = m.density_relaxation_time
         self.gamma = min(1.0, self.dt / tau) if tau > 0 else m.gamma
@@ -427,7 +429,7 @@ class Simulation:
         ip, cols, vals, div = pr.ppe_rows(loc.x, u_div, loc.grow, solved, loc.indptr,
                                           loc.indices, lc.re_lap, n_lap, n_own, diag_extra,
                                           lc.n0_lap, kernel_lap, *self.ghost, lc.kc,
-                                          self.ghost_table, loc.presence)
+                                          self.ghost_table, loc.presence, self.fused_div)
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         gamma = self.gamma_of_kind[loc.kind[:n_own]]
         if self.ghost_surface:      # no density term where the support is cut by the surface

@@ -163,6 +163,12 @@ def test_ppe_rows_divergence_equals_the_divergence_operator():
     ref = op.divergence(x, u, ip, ind, c.re_lap, c.n0_lap, n)
     np.testing.assert_allclose(div[solved], ref[solved], rtol=1e-12, atol=1e-9)
     assert np.all(div[~solved] == 0.0)
+    # without the fused divergence (the schemes whose source reads another): the same rows
+    rows = pr.ppe_rows(x, u, grow, solved, ip, ind, c.re_lap, c.n0_lap, n, 0.0, 1.0)
+    bare = pr.ppe_rows(x, u, grow, solved, ip, ind, c.re_lap, c.n0_lap, n, 0.0, 1.0,
+                       with_div=False)
+    assert all(np.array_equal(a, b) for a, b in zip(rows[:3], bare[:3]))
+    assert np.all(bare[3] == 0.0)
 
 
 def test_rows_of_keeps_exactly_the_selected_rows():
