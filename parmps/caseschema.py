@@ -263,8 +263,11 @@ class MPS:
                                  "ghosts lie: -S, the kernel sum's, or -M^-1 S, the "
                                  "renormalised one (Marrone et al. 2010), which keeps still "
                                  "water still (a top row sliding along itself tilts -S and is "
-                                 "pushed on, 4.3 1/s) but moves the wedge force with dt "
-                                 "(README Method; parmps.consistent.surface_normal)")
+                                 "pushed on, 4.3 1/s) but moves the wedge force with dt, or "
+                                 "hybrid: -M^-1 S where the support misses up to 0.35 of "
+                                 "its kernel sum (a flat surface's top row: 0.305), -S from "
+                                 "0.45 (thin sheets, the jet), blended between (README "
+                                 "Method; parmps.consistent.surface_normal)")
     free_surface: str = _f("linear", choices=("dirichlet", "ghost", "linear"),
                            doc="free-surface condition: p = 0 on the flagged surface particles "
                                "(the Zhang-Wan test), or every fluid particle solved with the "

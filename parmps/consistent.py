@@ -47,7 +47,13 @@ DET_MIN = op.CORRECTION_DET
 
 
 #: [mps] surface_normal: the outward normal the linear ghosts lie along (``surface_normal``).
-NORMALS = ("renormalised", "kernel")
+NORMALS = ("renormalised", "kernel", "hybrid")
+
+#: "hybrid": the renormalised normal up to this missing fraction of the kernel sum at re_n, -S
+#: from HYBRID_HI on, blended between.  A flat surface's top row misses 0.305 (its second row
+#: 0.004): still water's rows keep the renormalised normal; a sheet one or two particles thick
+#: (the jet, spray) misses 0.5 and more and takes -S.
+HYBRID_LO, HYBRID_HI = 0.35, 0.45
 
 
 def gradient_consistent(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: np.ndarray,
@@ -74,11 +80,12 @@ def consistent_rows(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: n
                        presence)
 
 
-def normal_code(normal: str) -> bool:
-    """The compiled loops' flag for [mps] surface_normal: True for "renormalised"."""
+def normal_code(normal: str) -> int:
+    """The compiled loops' code for [mps] surface_normal: 0 "kernel", 1 "renormalised",
+    2 "hybrid"."""
     if normal not in NORMALS:
         raise ValueError(f"surface normal {normal!r}: one of {', '.join(NORMALS)}")
-    return normal == "renormalised"
+    return {"kernel": 0, "renormalised": 1, "hybrid": 2}[normal]
 
 
 @numba.njit(cache=True, inline="always")
@@ -94,10 +101,11 @@ def renormalised_weight(present, mxx, mxy, myy, full, lo, hi):
 
 
 @numba.njit(cache=True, inline="always")
-def surface_normal(sx, sy, mxx, mxy, myy, renormalised=True):
+def surface_normal(sx, sy, mxx, mxy, myy, mode=1, miss=0.0):
     """The outward unit normal n_i = -M_i^-1 S_i / |M_i^-1 S_i| (Marrone et al. 2010), or
     -S_i / |S_i| where M_i is nearly singular (det M_i <= DET_MIN tr(M_i)^2) or
-    ``renormalised`` is False ([mps] surface_normal = "kernel", the default).
+    ``mode`` is 0 ([mps] surface_normal = "kernel", the default); ``mode`` 2 ("hybrid")
+    blends the two by the row's missing fraction ``miss`` (HYBRID_LO, HYBRID_HI).
 
     Why not -S_i alone: a top row sliding along itself by d tilts S_i by O(d) while the
     surface stays flat, and the ghosts, linear along n_i, then push it on (still water, 10 mm:
@@ -107,13 +115,26 @@ def surface_normal(sx, sy, mxx, mxy, myy, renormalised=True):
     default: on the 45 deg wedge (5 mm, g = 0) it reads 3.648 / 3.617 / 3.939 at dt 0.4 / 0.2 /
     0.1 ms where -S_i reads 3.612 / 3.652 / 3.680.  M_i is positive definite, so
     n_i . (-S_i) > 0: the same side."""
+    kk = np.hypot(sx, sy)
+    kx = -sx / kk
+    ky = -sy / kk
     det = mxx * myy - mxy * mxy
-    if renormalised and det > DET_MIN * (mxx + myy) ** 2:
-        vx = -(myy * sx - mxy * sy) / det
-        vy = -(mxx * sy - mxy * sx) / det
-    else:
-        vx = -sx
-        vy = -sy
+    if mode == 0 or det <= DET_MIN * (mxx + myy) ** 2:
+        return kx, ky
+    vx = -(myy * sx - mxy * sy) / det
+    vy = -(mxx * sy - mxy * sx) / det
+    vv = np.hypot(vx, vy)
+    vx /= vv
+    vy /= vv
+    if mode == 1:
+        return vx, vy
+    a = (miss - HYBRID_LO) / (HYBRID_HI - HYBRID_LO)
+    if a <= 0.0:
+        return vx, vy
+    if a >= 1.0:
+        return kx, ky
+    vx = (1.0 - a) * vx + a * kx
+    vy = (1.0 - a) * vy + a * ky
     vv = np.hypot(vx, vy)
     return vx / vv, vy / vv
 
@@ -168,7 +189,8 @@ def _consistent(x, p, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
         hx, hy = gx, gy
         ss = np.hypot(sx, sy)
         if present < full and ss > 0.0:
-            nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal)
+            nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal,
+                                    (full - present) / full)
             f = -2.0 / m0 * p[i] * np.interp((full - present) / full, table[0], table[1])
             hx += f * ((0.5 * m0 - mxx) * nx - mxy * ny)    # the ghosts' moment M0 - M_i
             hy += f * (-mxy * nx + (0.5 * m0 - myy) * ny)

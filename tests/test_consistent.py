@@ -122,8 +122,9 @@ def test_a_top_row_sliding_along_a_flat_surface_keeps_its_normal_and_feels_no_pu
     top = middle & (row == 0)
     p = RHO_G * (0.5 * L0 - x[:, 1])
     push = {normal: gradient_consistent(x, p, ip, ind, c, n, normal)[top, 0]
-            for normal in ("kernel", "renormalised")}
+            for normal in ("kernel", "renormalised", "hybrid")}
     assert np.abs(push["renormalised"]).max() < 1e-4 * RHO_G
+    assert np.array_equal(push["hybrid"], push["renormalised"])   # the top row misses 0.305
     assert np.all(push["kernel"] < -1e-3 * RHO_G)      # -grad p / rho along the move
 
 
@@ -145,10 +146,28 @@ def test_still_water_linearised_step_is_nearly_neutral_with_the_consistent_gradi
     sw = _still_water_modes()
     nlg = sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81, {}), 0.01)[0][0]
     quarter = sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81 / 4, {}), 0.01)[0][0]
-    kernel, renormalised = (sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81, {
+    kernel, renormalised, hybrid = (sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81, {
         "gradient": "consistent", "surface_normal": normal}), 0.01, central=True)[0][0]
-        for normal in ("kernel", "renormalised"))
+        for normal in ("kernel", "renormalised", "hybrid"))
     assert nlg > 15.0
     assert 0.4 < quarter / nlg < 0.7
     assert kernel > 3.5
     assert renormalised < 1.5
+    assert hybrid < 1.5             # still water's top row misses 0.305 < HYBRID_LO
+
+
+def test_hybrid_normal_is_the_renormalised_one_on_a_flat_surface_and_minus_s_on_a_sheet():
+    """[mps] surface_normal = "hybrid": -M^-1 S up to a missing fraction of HYBRID_LO, -S / |S|
+    from HYBRID_HI, a unit vector between them in between (a tilted S and M)."""
+    from parmps.consistent import HYBRID_HI, HYBRID_LO
+    sx, sy, mxx, mxy, myy = 0.3, -1.0, 1.0, 0.4, 0.6
+    kern = np.array(surface_normal(sx, sy, mxx, mxy, myy, 0))
+    ren = np.array(surface_normal(sx, sy, mxx, mxy, myy, 1))
+    assert not np.allclose(kern, ren, atol=0.05)
+    for miss, want in ((0.0, ren), (HYBRID_LO, ren), (HYBRID_HI, kern), (0.9, kern)):
+        np.testing.assert_allclose(surface_normal(sx, sy, mxx, mxy, myy, 2, miss), want,
+                                   rtol=0, atol=1e-14)
+    mid = np.array(surface_normal(sx, sy, mxx, mxy, myy, 2, 0.5 * (HYBRID_LO + HYBRID_HI)))
+    assert np.hypot(*mid) == pytest.approx(1.0, abs=1e-14)
+    half = (kern + ren) / np.hypot(*(kern + ren))
+    np.testing.assert_allclose(mid, half, rtol=0, atol=1e-14)
