@@ -189,9 +189,9 @@ def _consistent(x, p, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
         hx, hy = gx, gy
         ss = np.hypot(sx, sy)
         if present < full and ss > 0.0:
-            nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal,
-                                    (full - present) / full)
-            f = -2.0 / m0 * p[i] * np.interp((full - present) / full, table[0], table[1])
+            miss = (full - present) / full
+            nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal, miss)
+            f = -2.0 / m0 * p[i] * np.interp(miss, table[0], table[1])
             hx += f * ((0.5 * m0 - mxx) * nx - mxy * ny)    # the ghosts' moment M0 - M_i
             hy += f * (-mxy * nx + (0.5 * m0 - myy) * ny)
         wi, det = renormalised_weight(present, mxx, mxy, myy, full, lo, hi)

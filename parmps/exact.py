@@ -150,9 +150,9 @@ def _gradient_rows(x, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
         fy = 0.0
         ss = np.hypot(sx, sy)
         if present < full and ss > 0.0:
-            nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal,
-                                    (full - present) / full)
-            f = -2.0 / m0 * np.interp((full - present) / full, table[0], table[1])
+            miss = (full - present) / full
+            nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal, miss)
+            f = -2.0 / m0 * np.interp(miss, table[0], table[1])
             fx = f * ((0.5 * m0 - mxx) * nx - mxy * ny)
             fy = f * (-mxy * nx + (0.5 * m0 - myy) * ny)
         wi, det = renormalised_weight(present, mxx, mxy, myy, full, lo, hi)

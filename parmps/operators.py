@@ -58,39 +58,31 @@ def number_density(x, indptr, indices, re, n_rows, kc=0.0):
 
 @numba.njit(cache=True)
 def laplacian(x, f, indptr, indices, re, n0, lam, n_rows, kc=0.0):
-    """<lap f>_i = 2D / (n0 lam) sum_j (f_j - f_i) W(r_ij)  (eq. 5), f of shape (N, m)."""
+    """<lap f>_i = 2D / (n0 lam) sum_j (f_j - f_i) W(r_ij)  (eq. 5), f of shape (N, m), m <= 2
+    (a scalar or the velocity).  The sums stay in registers: accumulated into the output array,
+    the compiler reloads x_i and f_i for every pair (40 % slower, the same sums)."""
     m = f.shape[1]
+    if m > 2:
+        raise ValueError("laplacian: f must have 1 or 2 columns")
     out = np.zeros((n_rows, m))
     c = 2.0 * 2.0 / (n0 * lam)
     re2 = re * re
-    if m == 2:          # the velocity: the sums in registers (40 % faster, the same sums)
-        for i in range(n_rows):
-            xi, yi, f0, f1 = x[i, 0], x[i, 1], f[i, 0], f[i, 1]
-            s0 = 0.0
-            s1 = 0.0
-            for k in range(indptr[i], indptr[i + 1]):
-                j = indices[k]
-                dx = x[j, 0] - xi
-                dy = x[j, 1] - yi
-                r2 = dx * dx + dy * dy
-                if r2 < re2:
-                    w = _w(np.sqrt(r2), re, kc)
-                    s0 += (f[j, 0] - f0) * w
-                    s1 += (f[j, 1] - f1) * w
-            out[i, 0] = s0 * c
-            out[i, 1] = s1 * c
-        return out
+    last = m - 1                # the second sum reads the first column again when m == 1
     for i in range(n_rows):
+        xi, yi, f0, f1 = x[i, 0], x[i, 1], f[i, 0], f[i, last]
+        s0 = 0.0
+        s1 = 0.0
         for k in range(indptr[i], indptr[i + 1]):
             j = indices[k]
-            dx, dy = _offset(x, i, j)
+            dx = x[j, 0] - xi
+            dy = x[j, 1] - yi
             r2 = dx * dx + dy * dy
             if r2 < re2:
                 w = _w(np.sqrt(r2), re, kc)
-                for a in range(m):
-                    out[i, a] += (f[j, a] - f[i, a]) * w
-        for a in range(m):
-            out[i, a] *= c
+                s0 += (f[j, 0] - f0) * w
+                s1 += (f[j, last] - f1) * w
+        out[i, 0] = s0 * c
+        out[i, last] = s1 * c if m == 2 else out[i, 0]
     return out
 
 

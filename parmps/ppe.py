@@ -218,7 +218,8 @@ class PressureSolver:
         self.rtol, self.max_it = rtol, max_it
         self.atol = 1e-50          # absolute tolerance on the residual's 2-norm (Pa x W sums)
         self.reuse = max(1, int(reuse))
-        self.drop = float(drop)    # [solver] amg_drop: 0 builds the hierarchy on A itself
+        # [solver] amg_drop: 0 builds the hierarchy on A itself, and so does CG
+        self.drop = float(drop) if _krylov_takes_any_preconditioner(PETSc) else 0.0
         self.ksp = None
         self.A = None
         self.P = None              # the preconditioner's matrix (None: A)
@@ -247,32 +248,22 @@ class PressureSolver:
 
         The arrays are taken in place and kept alive here until the matrix is released, so
         the caller need not keep them."""
-        PETSc = self.PETSc
         self.ev_assemble.begin()
         self._release()
         if product is not None:
             self._set_product(n_local, indptr, cols, vals, product)
             self.ev_assemble.end()
             return
-        # PETSc takes the arrays in place (kept alive in self._csr): far cheaper than setting
-        # values row by row.  On several ranks as the owned-column block plus the rest.
-        csr = (indptr.astype(PETSc.IntType, copy=False), cols.astype(PETSc.IntType, copy=False),
-               np.ascontiguousarray(vals, dtype=PETSc.ScalarType))
-        self.A, self._csr = self._aij(n_local, csr, first_row)
-        if self.drop > 0.0 and self._krylov_takes_any_preconditioner():
-            self.P, self._pcsr = self._aij(n_local, weak_dropped(*csr, first_row, self.drop),
-                                           first_row)
+        self.A, self._csr = self._aij(n_local, (indptr, cols, vals), first_row)
+        if self.drop > 0.0:
+            self.P, self._pcsr = self._aij(
+                n_local, weak_dropped(indptr, cols, vals, first_row, self.drop), first_row)
         self.ev_assemble.end()
 
-    def _krylov_takes_any_preconditioner(self) -> bool:
-        """False for CG: the dropped rows are not symmetric (a pair can be weak in one row and
-        strong in the other), and CG with a non-symmetric preconditioner can stall.  The
-        matrices CG gets (walls without Neumann rows) keep the hierarchy on A itself."""
-        ksp_type = self.PETSc.Options().getString(PREFIX + "ksp_type", "cg")
-        return ksp_type not in ("cg", "pipecg", "cr", "minres", "symmlq")
-
     def _aij(self, n_local: int, csr: tuple, first_row: int):
-        """(matrix, the arrays it holds in place) from a rank's CSR rows with global columns."""
+        """(matrix, the arrays it holds in place) from a rank's CSR rows with global columns.
+        PETSc takes the arrays in place (far cheaper than setting values row by row); on
+        several ranks as the owned-column block plus the rest."""
         PETSc = self.PETSc
         csr = tuple(np.ascontiguousarray(a, dtype=t) for a, t in
                     zip(csr, (PETSc.IntType, PETSc.IntType, PETSc.ScalarType)))
@@ -465,6 +456,14 @@ class PressureSolver:
     def destroy(self) -> None:
         self._release()
         self._drop_old()
+
+
+def _krylov_takes_any_preconditioner(PETSc) -> bool:
+    """False for CG: the dropped rows are not symmetric (a pair can be weak in one row and
+    strong in the other), and CG with a non-symmetric preconditioner can stall.  The
+    matrices CG gets (walls without Neumann rows) keep the hierarchy on A itself."""
+    ksp_type = PETSc.Options().getString(PREFIX + "ksp_type", "cg")
+    return ksp_type not in ("cg", "pipecg", "cr", "minres", "symmlq")
 
 
 def _reason_name(PETSc, reason: int) -> str:
