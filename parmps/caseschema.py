@@ -253,6 +253,13 @@ class MPS:
                                  "own, or its neighbourhood's (the mean fluid velocity "
                                  "within re_density), which particle-scale "
                                  "velocity noise does not drive (parmps.shifting)")
+    shifting_travel_limit: float = _f(0.0, lo=0.0, hi=10.0, unit="|u| dt",
+                                      doc="if > 0, a particle's shift per step is at most "
+                                          "this times its own travel |u_i| dt (besides the "
+                                          "0.2 l0 cap), so the shift is no faster than "
+                                          "this multiple of the flow at any dt: the 0.2 l0 "
+                                          "cap binds above 0.1 l0 / dt, in most of the jet "
+                                          "at dt 0.4 ms (5 mm) and nowhere at 0.1 ms")
     shifting_velocity: str = _f("kept", choices=("taylor", "kept"),
                                 doc="velocity of a shifted particle: carried to the new "
                                     "position by the clipped Taylor step (Lind et al. 2012), "
@@ -266,8 +273,11 @@ class MPS:
                                  "pushed on, 4.3 1/s) but moves the wedge force with dt, or "
                                  "hybrid: -M^-1 S where the support misses up to 0.35 of "
                                  "its kernel sum (a flat surface's top row: 0.305), -S from "
-                                 "0.45 (thin sheets, the jet), blended between (README "
-                                 "Method; parmps.consistent.surface_normal)")
+                                 "0.45 (thin sheets, the jet), blended between, or layer: "
+                                 "normal to the line of the row's own surface layer (the "
+                                 "neighbours within l0 / 2 of it across -S), tilted by that "
+                                 "layer's part of -S only, so the rows below sliding do not "
+                                 "tilt it (README Method; parmps.consistent.layer_normal)")
     free_surface: str = _f("linear", choices=("dirichlet", "ghost", "linear"),
                            doc="free-surface condition: p = 0 on the flagged surface particles "
                                "(the Zhang-Wan test), or every fluid particle solved with the "

@@ -46,8 +46,9 @@ from .kernel import dw as _dw
 DET_MIN = op.CORRECTION_DET
 
 
-#: [mps] surface_normal: the outward normal the linear ghosts lie along (``surface_normal``).
-NORMALS = ("renormalised", "kernel", "hybrid")
+#: [mps] surface_normal: the outward normal the linear ghosts lie along (``surface_normal``,
+#: ``layer_normal``).
+NORMALS = ("renormalised", "kernel", "hybrid", "layer")
 
 #: "hybrid": the renormalised normal up to this missing fraction of the kernel sum at re_n, -S
 #: from HYBRID_HI on, blended between.  A flat surface's top row misses 0.305 (its second row
@@ -77,15 +78,15 @@ def consistent_rows(x: np.ndarray, p: np.ndarray, indptr: np.ndarray, indices: n
     # row's: renormalising the top rows does not see p = 0 beyond them (526 1/s in still water)
     return _consistent(x, p, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc, full, table,
                        table[0][1], 0.5 * table[0][-1], repulsion, normal_code(normal),
-                       presence)
+                       presence, LAYER_BAND * lc.l0)
 
 
 def normal_code(normal: str) -> int:
     """The compiled loops' code for [mps] surface_normal: 0 "kernel", 1 "renormalised",
-    2 "hybrid"."""
+    2 "hybrid", 3 "layer"."""
     if normal not in NORMALS:
         raise ValueError(f"surface normal {normal!r}: one of {', '.join(NORMALS)}")
-    return {"kernel": 0, "renormalised": 1, "hybrid": 2}[normal]
+    return {"kernel": 0, "renormalised": 1, "hybrid": 2, "layer": 3}[normal]
 
 
 @numba.njit(cache=True, inline="always")
@@ -139,9 +140,83 @@ def surface_normal(sx, sy, mxx, mxy, myy, mode=1, miss=0.0):
     return vx / vv, vy / vv
 
 
+#: "layer": the neighbours within LAYER_BAND l0 of the row's tangent line (across -S) make
+#: its surface layer; where that layer's moment is less anisotropic than LAYER_ANISO[0] (no
+#: line: a droplet, a corner) the normal is -S, from LAYER_ANISO[1] the layer's, blended between.
+LAYER_BAND = 0.5
+LAYER_ANISO = (0.4, 0.7)
+
+
+@numba.njit(cache=True, inline="always")
+def layer_normal(x, i, indptr, indices, re2, band, kx, ky, sx, sy, re, kc, presence):
+    """The outward unit normal of the row's own surface layer ([mps] surface_normal = "layer").
+
+    With n0 = (kx, ky) = -S_i / |S_i|, the layer is the neighbours with |h_j| < 1,
+    h_j = n0 . r_ij / band, weighted a_j = (1 - h_j^2)^2 c_ij (c = |W'| / r, times the
+    presence); its tangent t is the principal axis of L_i = sum_j a_j r_ij (x) r_ij and
+    n_L = +-t_perp on n0's side.  The normal keeps -S's normal part and the layer's own
+    tangential imbalance, l_i = sum_j a_j r_ij:
+
+        n_i ~ (-S_i . n_L) n_L - (l_i . t) t.
+
+    Why: a top row sliding along itself over the row below keeps its particles on one line
+    and its own spacing, so n_i does not tilt (-S_i tilts by 0.22 of the slide and the ghosts,
+    linear along n_i, push the row on: still water's 4.3 1/s), while a row bunched along
+    itself tilts n_i towards its sparser side as -S_i does, and the ghosts push it back
+    (without that term the bunching mode grows at 1.64 1/s); a bent or inclined surface
+    turns the line with it.  Continuous in the positions: a_j vanishes at the band's edges
+    and at re."""
+    txx = 0.0
+    txy = 0.0
+    tyy = 0.0
+    lx = 0.0
+    ly = 0.0
+    for k in range(indptr[i], indptr[i + 1]):
+        dx, dy = op._offset(x, i, indices[k])
+        r2 = dx * dx + dy * dy
+        if r2 >= re2 or r2 <= 0.0:
+            continue
+        h = (kx * dx + ky * dy) / band
+        if h * h >= 1.0:
+            continue
+        c = (1.0 - h * h) ** 2 * _dw(np.sqrt(r2), re, kc) / np.sqrt(r2)
+        if presence is not None:
+            c *= presence[indices[k]]
+        lx += c * dx
+        ly += c * dy
+        txx += c * dx * dx
+        txy += c * dx * dy
+        tyy += c * dy * dy
+    tr = txx + tyy
+    if tr <= 0.0:
+        return kx, ky
+    aniso = np.sqrt((txx - tyy) ** 2 + 4.0 * txy * txy) / tr
+    b = min(max((aniso - LAYER_ANISO[0]) / (LAYER_ANISO[1] - LAYER_ANISO[0]), 0.0), 1.0)
+    if b <= 0.0:
+        return kx, ky
+    th = 0.5 * np.arctan2(2.0 * txy, txx - tyy)
+    tx = np.cos(th)
+    ty = np.sin(th)
+    nx = -ty
+    ny = tx
+    if nx * kx + ny * ky < 0.0:
+        nx = -nx
+        ny = -ny
+    a = -(sx * nx + sy * ny)
+    bt = -(lx * tx + ly * ty)
+    nx, ny = a * nx + bt * tx, a * ny + bt * ty
+    nn = np.hypot(nx, ny)
+    nx /= nn
+    ny /= nn
+    nx = b * nx + (1.0 - b) * kx
+    ny = b * ny + (1.0 - b) * ky
+    nn = np.hypot(nx, ny)
+    return nx / nn, ny / nn
+
+
 @numba.njit(cache=True)
 def _consistent(x, p, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, repulsion,
-                renormal, presence=None):
+                renormal, presence=None, band=0.0):
     """Two passes over each row's neighbours within re (2D, c = |W'| / r):
 
     1. g = (D / m0) sum_j c (p_j - p_i) r_ij, the missing fraction max(0, full - sum_j c) /
@@ -149,7 +224,7 @@ def _consistent(x, p, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
        value (m0 / D) M_i^-1 g with weight w_i (1 up to the missing fraction lo, 0 from hi,
        linear between; 0 where det M_i <= DET_MIN tr(M_i)^2) and the linear ghosts' value
        g + (D / m0) [-(p_i / d_i) (M0 - M_i) n_i] (``freesurface.gradient_ghost`` with the
-       self reference, n_i from ``surface_normal``), blended;
+       self reference, n_i from ``surface_normal`` or ``layer_normal``), blended;
     2. where w_i > 0, g_i += w_i (D / m0) (p_i - q_i) S_i, q_i = min(p_i, min_j p_j - g_i . r_ij).
     """
     out = np.zeros((n_rows, 2))
@@ -190,7 +265,11 @@ def _consistent(x, p, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
         ss = np.hypot(sx, sy)
         if present < full and ss > 0.0:
             miss = (full - present) / full
-            nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal, miss)
+            if renormal == 3:
+                nx, ny = layer_normal(x, i, indptr, indices, re2, band, -sx / ss, -sy / ss,
+                                      sx, sy, re, kc, presence)
+            else:
+                nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal, miss)
             f = -2.0 / m0 * p[i] * np.interp(miss, table[0], table[1])
             hx += f * ((0.5 * m0 - mxx) * nx - mxy * ny)    # the ghosts' moment M0 - M_i
             hy += f * (-mxy * nx + (0.5 * m0 - myy) * ny)

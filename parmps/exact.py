@@ -35,7 +35,7 @@ import numpy as np
 
 from . import neumann as nm
 from . import operators as op
-from .consistent import normal_code, renormalised_weight, surface_normal
+from .consistent import LAYER_BAND, layer_normal, normal_code, renormalised_weight, surface_normal
 from .freesurface import ghost_knots
 from .geometry import FLUID
 from .kernel import dw as _dw
@@ -81,7 +81,8 @@ def gradient_rows(x: np.ndarray, indptr: np.ndarray, indices: np.ndarray, lc, n_
     equal to ``consistent_rows(..., repulsion=False, normal=normal)`` for any p."""
     full, table = ghost_knots(lc.re_n / lc.l0, "kernel", lc.l0, lc.kc)
     return _gradient_rows(x, indptr, indices, lc.re_n, lc.m0, n_rows, lc.kc, full, table,
-                          table[0][1], 0.5 * table[0][-1], on, normal_code(normal))
+                          table[0][1], 0.5 * table[0][-1], on, normal_code(normal),
+                          LAYER_BAND * lc.l0)
 
 
 def divergence_rows(x: np.ndarray, indptr: np.ndarray, indices: np.ndarray, lc, n_rows: int,
@@ -95,7 +96,8 @@ def divergence_rows(x: np.ndarray, indptr: np.ndarray, indices: np.ndarray, lc, 
 
 
 @numba.njit(cache=True)
-def _gradient_rows(x, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, on, renormal):
+def _gradient_rows(x, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, on, renormal,
+                   band):
     """The linear part of ``consistent._consistent`` as coefficients: with a_j = (2 / m0)
     c_ij r_ij and a_i = -(2 / m0) S_i, the raw gradient is g = sum_j a_j p_j + a_i p_i; the
     output is T g + (1 - w_i) p_i f_i with T = w_i (m0 / 2) M_i^-1 + (1 - w_i) I and f_i the
@@ -151,7 +153,11 @@ def _gradient_rows(x, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
         ss = np.hypot(sx, sy)
         if present < full and ss > 0.0:
             miss = (full - present) / full
-            nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal, miss)
+            if renormal == 3:
+                nx, ny = layer_normal(x, i, indptr, indices, re2, band, -sx / ss, -sy / ss,
+                                      sx, sy, re, kc, None)
+            else:
+                nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal, miss)
             f = -2.0 / m0 * np.interp(miss, table[0], table[1])
             fx = f * ((0.5 * m0 - mxx) * nx - mxy * ny)
             fy = f * (-mxy * nx + (0.5 * m0 - myy) * ny)

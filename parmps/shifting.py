@@ -38,7 +38,8 @@ corner (with the Courant form, a corner mode of still water growing at about 17 
 body's water line, the jet root, is shifted: there the rule takes away most of what shifting
 does for the force (45 deg, 10 mm, g = 0: a coefficient swing of 37 % with it, 21 % without;
 projection_candidates.md, fifteenth session).  Wall, body and dummy particles are never
-shifted.  The shift is capped at ``MAX_SHIFT`` l0.
+shifted.  The shift is capped at ``MAX_SHIFT`` l0 (and, with ``[mps] shifting_travel_limit``
+= k, at k |u_i| dt).
 
 The hydrodynamic fields are carried to the new position by a first-order Taylor step,
 
@@ -152,9 +153,10 @@ DIFFUSION = {"fixed": _fixed, "courant": _courant}
 def shift(x, u, movable, surface, tank, indptr, indices, re, c0, diff, cap, n_rows,
           taylor=True):
     """(dr, du) of rows i < n_rows: the shift dr_i = -D_i grad C_i (tangential only on and next
-    to the free surface, capped at ``cap``) and the Taylor correction du_i = (grad u)_i . dr_i
-    (module docstring; du = 0 without ``taylor``).  ``movable`` (fluid), ``surface`` and
-    ``tank`` (tank wall and dummy particles) cover rows and halo; ``diff`` the rows."""
+    to the free surface, its length capped at ``cap[i]``) and the Taylor correction
+    du_i = (grad u)_i . dr_i (module docstring; du = 0 without ``taylor``).  ``movable``
+    (fluid), ``surface`` and ``tank`` (tank wall and dummy particles) cover rows and halo;
+    ``diff`` and ``cap`` the rows."""
     dr = np.zeros((n_rows, 2))
     du = np.zeros((n_rows, 2))
     for i in range(n_rows):
@@ -232,9 +234,9 @@ def shift(x, u, movable, surface, tank, indptr, indices, re, c0, diff, cap, n_ro
             sx -= sn * nx
             sy -= sn * ny
         mag = np.hypot(sx, sy)
-        if mag > cap:
-            sx *= cap / mag
-            sy *= cap / mag
+        if mag > cap[i]:
+            sx *= cap[i] / mag
+            sy *= cap[i] / mag
         dr[i, 0] = sx
         dr[i, 1] = sy
         det = mxx * myy - mxy * mxy

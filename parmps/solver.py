@@ -547,9 +547,13 @@ class Simulation:
             speed_of = neighbourhood_velocity(both["x"], both["u"], loc.kind == FLUID, loc.sp,
                                               loc.si, lc.re_n, n_own)
         diff = self.diffusion(self.case.mps.shifting, l0, speed_of, self.dt)
+        cap = np.full(n_own, MAX_SHIFT * l0)
+        limit = self.case.mps.shifting_travel_limit
+        if limit > 0.0:         # no faster than limit x the particle's own speed
+            cap = np.minimum(cap, limit * self.dt * np.hypot(P["u"][:, 0], P["u"][:, 1]))
         dr, du = shift(both["x"], both["u"], loc.kind == FLUID, both["surface"],
                        _IS_TANK[loc.kind], loc.sp, loc.si, lc.re_n, self.c0, diff,
-                       MAX_SHIFT * l0, n_own, taylor)
+                       cap, n_own, taylor)
         P["x"] = P["x"] + dr
         if taylor:
             P["u"] = P["u"] + du

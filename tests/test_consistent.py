@@ -102,7 +102,8 @@ def test_a_top_row_sliding_along_a_flat_surface_keeps_its_normal_and_feels_no_pu
     0.22 of the move (8.7e-3), which the ghosts, linear along the normal, turn into a push along
     the move (still water's 4.3 1/s mode); the renormalised normal -M^-1 S tilts 55 times less,
     the other way, and the hydrostatic field's tangential gradient stays below 1e-4 rho g
-    (above 1e-3 rho g along -S_i, pushing the row on)."""
+    (above 1e-3 rho g along -S_i, pushing the row on); the layer's normal does not tilt at
+    all (the row is still one line), so the push is zero to rounding."""
     c = lattice_constants(L0, kc=KERNEL_TANGENT["c1"])
     x, middle, row = _half_plane(0.0)
     n = len(x)
@@ -122,8 +123,9 @@ def test_a_top_row_sliding_along_a_flat_surface_keeps_its_normal_and_feels_no_pu
     top = middle & (row == 0)
     p = RHO_G * (0.5 * L0 - x[:, 1])
     push = {normal: gradient_consistent(x, p, ip, ind, c, n, normal)[top, 0]
-            for normal in ("kernel", "renormalised", "hybrid")}
+            for normal in ("kernel", "renormalised", "hybrid", "layer")}
     assert np.abs(push["renormalised"]).max() < 1e-4 * RHO_G
+    assert np.abs(push["layer"]).max() < 1e-9 * RHO_G
     assert np.array_equal(push["hybrid"], push["renormalised"])   # the top row misses 0.305
     assert np.all(push["kernel"] < -1e-3 * RHO_G)      # -grad p / rho along the move
 
@@ -142,18 +144,21 @@ def test_still_water_linearised_step_is_nearly_neutral_with_the_consistent_gradi
     the same with g / 4 at half the rate.  With the consistent gradient (central
     differences) the top row and the row below slide apart at 4.3 1/s while the ghosts lie
     along -S_i (> 3.5), and the fastest mode is below 1.5 1/s (0.78 measured, e-folding in
-    1.3 s instead of 0.035 s) with the renormalised normal."""
+    1.3 s instead of 0.035 s) with the renormalised normal, and with the layer's (0.77; its
+    tilt from the row's own uneven spacing left out, 1.64: the top row bunching along itself
+    while the row below rises)."""
     sw = _still_water_modes()
     nlg = sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81, {}), 0.01)[0][0]
     quarter = sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81 / 4, {}), 0.01)[0][0]
-    kernel, renormalised, hybrid = (sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81, {
+    kernel, renormalised, hybrid, layer = (sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81, {
         "gradient": "consistent", "surface_normal": normal}), 0.01, central=True)[0][0]
-        for normal in ("kernel", "renormalised", "hybrid"))
+        for normal in ("kernel", "renormalised", "hybrid", "layer"))
     assert nlg > 15.0
     assert 0.4 < quarter / nlg < 0.7
     assert kernel > 3.5
     assert renormalised < 1.5
     assert hybrid < 1.5             # still water's top row misses 0.305 < HYBRID_LO
+    assert layer < 1.5
 
 
 def test_hybrid_normal_is_the_renormalised_one_on_a_flat_surface_and_minus_s_on_a_sheet():
@@ -171,3 +176,65 @@ def test_hybrid_normal_is_the_renormalised_one_on_a_flat_surface_and_minus_s_on_
     assert np.hypot(*mid) == pytest.approx(1.0, abs=1e-14)
     half = (kern + ren) / np.hypot(*(kern + ren))
     np.testing.assert_allclose(mid, half, rtol=0, atol=1e-14)
+
+
+def _layer_normal_of(x, i, c):
+    """The layer normal of particle i (``layer_normal`` from the row's -S)."""
+    from parmps.consistent import LAYER_BAND, layer_normal
+    ip, ind = neighbor_lists(x, len(x), c.re_n + 0.1 * L0)
+    r = x[ind[ip[i]:ip[i + 1]]] - x[i]
+    d = np.hypot(*r.T)
+    keep = (d > 0) & (d < c.re_n)
+    cw = np.array([dw(v, c.re_n, c.kc) for v in d[keep]]) / d[keep]
+    s = (cw[:, None] * r[keep]).sum(0)
+    kk = np.hypot(*s)
+    return np.array(layer_normal(x, i, ip, ind, c.re_n ** 2, LAYER_BAND * L0, -s[0] / kk,
+                                 -s[1] / kk, s[0], s[1], c.re_n, c.kc, None)), -s / kk
+
+
+@pytest.mark.parametrize("angle", [0.0, 20.0, -35.0])
+def test_layer_normal_is_the_surface_line_s_normal_on_a_tilted_half_plane(angle):
+    """[mps] surface_normal = "layer" on a lattice half-plane turned by angle (its surface a
+    line, the rows below jittered by 0.1 l0): the top row's normal is the line's to rounding,
+    whatever the rows below do, where -S / |S| is off by the jitter's tilt (> 1e-3)."""
+    c = lattice_constants(L0, kc=KERNEL_TANGENT["c1"])
+    x, middle, row = _half_plane(0.1)
+    x[row == 1] += np.random.default_rng(2).uniform(-0.1, 0.1, ((row == 1).sum(), 2)) * L0
+    a = np.radians(angle)
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    x = x @ rot.T
+    want = rot @ np.array([0.0, 1.0])
+    worst_s = 0.0
+    for i in np.flatnonzero(middle & (row == 0)):
+        n, ns = _layer_normal_of(x, i, c)
+        np.testing.assert_allclose(n, want, rtol=0, atol=1e-12)
+        worst_s = max(worst_s, np.abs(ns - want).max())
+    assert worst_s > 1e-3
+
+
+def test_layer_normal_keeps_the_rows_own_imbalance():
+    """A top row bunched along itself (spacing modulated by 0.1 l0): the layer's normal tilts
+    with the in-row part of -S (towards the sparser side, as -S does, so the ghosts push
+    the row back to even spacing) and only by that: its tangential part equals the in-row
+    kernel sum's over the normal part of S."""
+    from parmps.consistent import LAYER_BAND
+    c = lattice_constants(L0, kc=KERNEL_TANGENT["c1"])
+    x, middle, row = _half_plane(0.0)
+    top = row == 0
+    x[top, 0] += 0.1 * L0 * np.sin(2 * np.pi * x[top, 0] / (8 * L0))
+    for i in np.flatnonzero(middle & top):
+        n, ns = _layer_normal_of(x, i, c)
+        r = x - x[i]
+        d = np.hypot(*r.T)
+        h = r @ ns / (LAYER_BAND * L0)         # the layer: within the band across -S
+        same = (np.abs(h) < 1) & (d > 0) & (d < c.re_n)
+        h = h[same]
+        cw = (1 - h ** 2) ** 2 * np.array([dw(v, c.re_n, c.kc) for v in d[same]]) / d[same]
+        inrow = (cw[:, None] * r[same]).sum(0)
+        everything = (np.array([dw(v, c.re_n, c.kc) if 0 < v < c.re_n else 0.0 for v in d])
+                      / np.where(d > 0, d, 1.0))[:, None] * r
+        s = everything.sum(0)
+        tilt = -inrow[0] / (-s[1])
+        assert n[0] / n[1] == pytest.approx(tilt, rel=1e-9, abs=1e-15)
+        if abs(tilt) > 1e-4:
+            assert np.sign(n[0]) == np.sign(ns[0])

@@ -36,7 +36,7 @@ def _shift(x, movable, surface=None, a=0.5, u=None, tank=None, taylor=True):
     u = np.zeros((n, 2)) if u is None else u
     diff = DIFFUSION["fixed"](a, L0, u, 1e-4)
     return shift(x, u, movable, surface, tank, ip, ind, RE, concentration_norm(L0, RE), diff,
-                 MAX_SHIFT * L0, n, taylor)
+                 np.full(n, MAX_SHIFT * L0), n, taylor)
 
 
 def _interior(x, margin):
@@ -306,6 +306,10 @@ def test_new_options_are_validated():
         parse_case(CASE.format(dt=4e-4, mps='shifting_form = "nope"'))
     with pytest.raises(CaseError, match="source"):
         parse_case(CASE.format(dt=4e-4, mps='source = "nope"'))
+    with pytest.raises(CaseError, match="shifting_travel_limit"):
+        parse_case(CASE.format(dt=4e-4, mps="shifting_travel_limit = -1.0"))
+    with pytest.raises(CaseError, match="surface_normal.*layer"):     # the allowed values
+        parse_case(CASE.format(dt=4e-4, mps='surface_normal = "layers"'))
     assert _gamma(4e-4, "shifting = 0.3")[1] is True
     with pytest.raises(CaseError, match="density_stiffness_spacings"):     # no V_ref
         parse_case(CASE.format(dt=4e-4, mps="density_stiffness_spacings = 1.0")
@@ -384,3 +388,33 @@ def test_position_correction_needs_the_walls_in_the_ppe():
     with pytest.raises(CaseError, match="position_correction.*extrapolated"):
         parse_case(CASE.format(dt=4e-4, mps='position_correction = 1.0\n'
                                             'wall_pressure = "extrapolated"'))
+
+
+def test_travel_limit_bounds_each_shift_by_the_particles_own_travel():
+    """[mps] shifting_travel_limit = k: the Courant shift of a perturbed lattice in a sheared
+    flow (u from 0.05 to 2.45 m/s across it, dt 1 ms) is at most k |u_i| dt per particle, and
+    where that bound is above the particle's unbounded shift, its shift is that one exactly
+    (the cap only clips); the limit binds where the flow is slow and the disorder large."""
+    from parmps.caseschema import MPS
+    assert MPS().shifting_travel_limit == 0.0           # off unless the case asks
+    rng = np.random.default_rng(4)
+    x0 = _grid(20, 20)
+    inner = _interior(x0, 3 * L0)
+    x = x0 + np.where(inner[:, None], rng.normal(0, 0.1 * L0, x0.shape), 0.0)
+    n = len(x)
+    u = np.stack([0.05 + 12.0 * (x[:, 1] - x[:, 1].min()), np.zeros(n)], axis=1)
+    dt, k = 1e-3, 0.5
+    ip, ind = neighbor_lists(x, n, RE, L0)
+    diff = DIFFUSION["courant"](2.0, L0, u, dt)
+    args = (x, u, inner, np.zeros(n, bool), np.zeros(n, bool), ip, ind, RE,
+            concentration_norm(L0, RE), diff)
+    free, _ = shift(*args, np.full(n, MAX_SHIFT * L0), n, False)
+    bound = np.minimum(MAX_SHIFT * L0, k * dt * np.hypot(*u.T))
+    held, _ = shift(*args, bound, n, False)
+    size, free_size = np.hypot(*held.T), np.hypot(*free.T)
+    assert np.all(size <= bound * (1 + 1e-12))
+    below = free_size < bound
+    np.testing.assert_array_equal(held[below], free[below])
+    clipped = inner & ~below
+    assert clipped.sum() > 10 and below[inner].sum() > 10
+    np.testing.assert_allclose(size[clipped], bound[clipped], rtol=1e-12)
