@@ -265,7 +265,7 @@ def _consistent(x, p, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
         ss = np.hypot(sx, sy)
         if present < full and ss > 0.0:
             miss = (full - present) / full
-            if renormal == 3:
+            if renormal == 3 and band > 0.0:
                 nx, ny = layer_normal(x, i, indptr, indices, re2, band, -sx / ss, -sy / ss,
                                       sx, sy, re, kc, presence)
             else:

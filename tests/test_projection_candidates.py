@@ -418,3 +418,30 @@ def test_travel_limit_bounds_each_shift_by_the_particles_own_travel():
     clipped = inner & ~below
     assert clipped.sum() > 10 and below[inner].sum() > 10
     np.testing.assert_allclose(size[clipped], bound[clipped], rtol=1e-12)
+
+
+def test_travel_limit_reaches_the_solver_s_shift():
+    """A collapsing column (0.1 m of a 0.2 m tank, 10 mm, Courant shift A = 2), 15 steps: with
+    shifting_travel_limit = 1e-9 every shift is below 1e-9 |u| dt, so the run is the unshifted
+    one to 1e-9 l0; with 0.05 the limit binds and the positions differ from the unlimited run."""
+    from mpi4py import MPI
+
+    from parmps.solver import Simulation
+    text = CASE.replace("x = [0.0, 0.2]", "x = [0.0, 0.1]")
+
+    def positions(mps):
+        sim = Simulation(parse_case(text.format(dt=4e-4, mps=mps)), MPI.COMM_SELF)
+        sim.initialise()
+        for _ in range(15):
+            sim.step()
+        o = np.argsort(sim.parts["gid"])
+        return sim.parts["x"][o], np.abs(sim.parts["u"]).max()
+
+    off, speed = positions("shifting = 0.0")
+    tiny, _ = positions("shifting_travel_limit = 1e-9")
+    free, _ = positions("")
+    half, _ = positions("shifting_travel_limit = 0.05")
+    assert speed > 0.05                             # the column is moving
+    assert np.abs(tiny - off).max() < 1e-9 * L0
+    assert np.abs(free - off).max() > 1e-4 * L0     # the shift acts
+    assert np.abs(half - free).max() > 1e-5 * L0
