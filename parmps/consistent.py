@@ -148,16 +148,18 @@ LAYER_ANISO = (0.4, 0.7)
 
 
 @numba.njit(cache=True, inline="always")
-def layer_normal(x, i, indptr, indices, re2, band, kx, ky, sx, sy, re, kc, presence):
+def layer_normal(x, i, indptr, indices, re2, band, sx, sy, re, kc, presence):
     """The outward unit normal of the row's own surface layer ([mps] surface_normal = "layer").
 
-    With n0 = (kx, ky) = -S_i / |S_i|, the layer is the neighbours with |h_j| < 1,
+    With n0 = -S_i / |S_i| (S_i = (sx, sy)), the layer is the neighbours with |h_j| < 1,
     h_j = n0 . r_ij / band, weighted a_j = (1 - h_j^2)^2 c_ij (c = |W'| / r, times the
     presence); its tangent t is the principal axis of L_i = sum_j a_j r_ij (x) r_ij and
-    n_L = +-t_perp on n0's side.  The normal keeps -S's normal part and the layer's own
+    n_L = t_perp.  The normal keeps -S's normal part and the layer's own
     tangential imbalance, l_i = sum_j a_j r_ij:
 
-        n_i ~ (-S_i . n_L) n_L - (l_i . t) t.
+        n_i ~ (-S_i . n_L) n_L - (l_i . t) t,
+
+    on -S_i's side whatever the signs of t and n_L (both terms are even in them).
 
     Why: a top row sliding along itself over the row below keeps its particles on one line
     and its own spacing, so n_i does not tilt (-S_i tilts by 0.22 of the slide and the ghosts,
@@ -166,6 +168,9 @@ def layer_normal(x, i, indptr, indices, re2, band, kx, ky, sx, sy, re, kc, prese
     (without that term the bunching mode grows at 1.64 1/s); a bent or inclined surface
     turns the line with it.  Continuous in the positions: a_j vanishes at the band's edges
     and at re."""
+    ss = np.hypot(sx, sy)
+    kx = -sx / ss
+    ky = -sy / ss
     txx = 0.0
     txy = 0.0
     tyy = 0.0
@@ -199,9 +204,6 @@ def layer_normal(x, i, indptr, indices, re2, band, kx, ky, sx, sy, re, kc, prese
     ty = np.sin(th)
     nx = -ty
     ny = tx
-    if nx * kx + ny * ky < 0.0:
-        nx = -nx
-        ny = -ny
     a = -(sx * nx + sy * ny)
     bt = -(lx * tx + ly * ty)
     nx, ny = a * nx + bt * tx, a * ny + bt * ty
@@ -266,8 +268,8 @@ def _consistent(x, p, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
         if present < full and ss > 0.0:
             miss = (full - present) / full
             if renormal == 3 and band > 0.0:
-                nx, ny = layer_normal(x, i, indptr, indices, re2, band, -sx / ss, -sy / ss,
-                                      sx, sy, re, kc, presence)
+                nx, ny = layer_normal(x, i, indptr, indices, re2, band, sx, sy, re, kc,
+                                      presence)
             else:
                 nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal, miss)
             f = -2.0 / m0 * p[i] * np.interp(miss, table[0], table[1])

@@ -154,8 +154,7 @@ def _gradient_rows(x, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
         if present < full and ss > 0.0:
             miss = (full - present) / full
             if renormal == 3:
-                nx, ny = layer_normal(x, i, indptr, indices, re2, band, -sx / ss, -sy / ss,
-                                      sx, sy, re, kc, None)
+                nx, ny = layer_normal(x, i, indptr, indices, re2, band, sx, sy, re, kc, None)
             else:
                 nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal, miss)
             f = -2.0 / m0 * np.interp(miss, table[0], table[1])

@@ -187,9 +187,8 @@ def _layer_normal_of(x, i, c):
     keep = (d > 0) & (d < c.re_n)
     cw = np.array([dw(v, c.re_n, c.kc) for v in d[keep]]) / d[keep]
     s = (cw[:, None] * r[keep]).sum(0)
-    kk = np.hypot(*s)
-    return np.array(layer_normal(x, i, ip, ind, c.re_n ** 2, LAYER_BAND * L0, -s[0] / kk,
-                                 -s[1] / kk, s[0], s[1], c.re_n, c.kc, None)), -s / kk
+    return np.array(layer_normal(x, i, ip, ind, c.re_n ** 2, LAYER_BAND * L0, s[0], s[1],
+                                 c.re_n, c.kc, None)), -s / np.hypot(*s)
 
 
 @pytest.mark.parametrize("angle", [0.0, 20.0, -35.0])
