@@ -105,6 +105,51 @@ def divergence_kernel(x, u, indptr, indices, re, m0, n_rows, kc=0.0):
 
 
 @numba.njit(cache=True)
+def divergence_renormalised(x, u, indptr, indices, re, m0, n_rows, kc=0.0):
+    """<div u>_i = tr(B_i M_i^-1),  B_i = sum_j w_ij (u_j - u_i) (x) r_ij,
+    M_i = sum_j w_ij r_ij (x) r_ij,  w = |W'(r)| / r  (the corrective matrix of Randles &
+    Libersky 1996 and Khayyer & Gotoh 2011, applied to the velocity gradient).
+
+    Exact for linear u on any arrangement, a cut support included, where ``divergence_kernel``
+    errs by O(jitter) |grad u|: the PPE turns that dt-independent error into a pressure that
+    grows as 1 / dt.  Equal to the kernel divergence on the full lattice (M = m0 / 2 I), which
+    it falls back to where M_i is near singular.  Unlike the kernel divergence it is not the
+    number density's rate of change, so it does not hold n* at n0 by itself."""
+    out = np.zeros(n_rows)
+    for i in range(n_rows):
+        s = 0.0
+        mxx = 0.0
+        mxy = 0.0
+        myy = 0.0
+        bxx = 0.0
+        bxy = 0.0
+        byx = 0.0
+        byy = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            j = indices[k]
+            dx, dy = _offset(x, i, j)
+            r = np.sqrt(dx * dx + dy * dy)
+            if r < re and r > 0.0:
+                a = _dw(r, re, kc) / r
+                ux = u[j, 0] - u[i, 0]
+                uy = u[j, 1] - u[i, 1]
+                s += a * (ux * dx + uy * dy)
+                mxx += a * dx * dx
+                mxy += a * dx * dy
+                myy += a * dy * dy
+                bxx += a * ux * dx
+                bxy += a * ux * dy
+                byx += a * uy * dx
+                byy += a * uy * dy
+        det = mxx * myy - mxy * mxy
+        if det > 1e-6 * (mxx + myy) ** 2:
+            out[i] = ((bxx * myy - bxy * mxy) + (byy * mxx - byx * mxy)) / det
+        else:
+            out[i] = 2.0 / m0 * s
+    return out
+
+
+@numba.njit(cache=True)
 def _divergence_weighted(x, u, indptr, indices, re, norm, n_rows, kernel, kc=0.0):
     """D / norm sum_j (u_j - u_i) . r_ij c(r_ij); c = W / r^2 (``divergence``) or |W'| / r with
     ``kernel`` (``divergence_kernel``)."""

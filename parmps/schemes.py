@@ -133,7 +133,9 @@ def _divergence_laplacian(x, u, sp, si, lc, n_rows, ppe_div):
 for _name, _loop, _weights, _doc in (
         ("density", op.divergence, "mps", "MPS form at re_density"),
         ("kernel", op.divergence_kernel, "kernel",
-         "|W'| weights at re_density: the rate of change of n")):
+         "|W'| weights at re_density: the rate of change of n"),
+        ("renormalised", op.divergence_renormalised, "kernel",
+         "tr(B M^-1), |W'| / r weights at re_density: exact for linear u on any arrangement")):
     DIVERGENCES.register(_name, weights=_weights, radius="re_n", doc=_doc)(
         _on_short_list(_loop, "m0" if _weights == "kernel" else "n0"))
 

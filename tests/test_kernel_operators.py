@@ -88,6 +88,26 @@ def test_kernel_divergence_is_the_number_density_rate():
     np.testing.assert_allclose(rate[inner], -c.m0 / 2 * div[inner], rtol=1e-5, atol=1e-6)
 
 
+def test_renormalised_divergence_is_exact_for_linear_u_on_any_arrangement():
+    """tr(B M^-1) of a linear field is its divergence to round-off on a 20 % jittered lattice,
+    the edge rows (cut supports) included, where the kernel divergence errs by O(1); on the
+    perfect lattice the two are the same operator."""
+    c = lattice_constants(L0)
+    rng = np.random.default_rng(5)
+    x = _lattice() + rng.uniform(-0.2, 0.2, (225, 2)) * L0
+    u = np.c_[3 * x[:, 0] + 2 * x[:, 1] - 1, -x[:, 0] + 0.5 * x[:, 1] + 2]     # div 3.5
+    ip, ind = neighbor_lists(x, len(x), c.re_n)
+    ren = op.divergence_renormalised(x, u, ip, ind, c.re_n, c.m0, len(x))
+    ker = op.divergence_kernel(x, u, ip, ind, c.re_n, c.m0, len(x))
+    np.testing.assert_allclose(ren, 3.5, rtol=1e-11)
+    assert np.abs(ker - 3.5).max() > 0.5
+    y = _lattice()
+    v = np.c_[np.sin(40 * y[:, 1]) + 3 * y[:, 0] ** 2, np.cos(30 * y[:, 0]) * y[:, 1]]
+    ipy, indy = neighbor_lists(y, 1, c.re_n)
+    assert op.divergence_renormalised(y, v, ipy, indy, c.re_n, c.m0, 1)[0] == pytest.approx(
+        op.divergence_kernel(y, v, ipy, indy, c.re_n, c.m0, 1)[0], rel=1e-12)
+
+
 def test_gradient_perturbed_lattice_within_model_accuracy():
     """On a lattice jittered by 5 % of l0 the first-order model errs by O(jitter): < 20 %."""
     c = lattice_constants(L0)
