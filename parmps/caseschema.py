@@ -184,6 +184,12 @@ class MPS:
                                                "speed, else sqrt(g h)): the density term's "
                                                "stiffness rho / tau^2 then does not change "
                                                "with dt")
+    density_relaxation_spacings: float = _f(0.0, lo=0.0, hi=100.0, unit="l0 / V_ref",
+                                            doc="if > 0, gamma = min(1, dt / tau) with tau = "
+                                                "this times l0 / V_ref (V_ref the wedge's "
+                                                "speed, else sqrt(g h)): the density error "
+                                                "decays while the flow travels this many "
+                                                "spacings, at any dt and any speed")
     density_relaxation_time: float = _f(0.0, lo=0.0, hi=1.0, unit="s",
                                         doc="if > 0, the density term's weight is gamma = "
                                             "min(1, dt / this) instead of [mps] gamma: the "

@@ -96,6 +96,11 @@ class Simulation:
         self.source = SOURCES[m.source].fn
         tau = m.density_relaxation_time
         self.gamma = min(1.0, self.dt / tau) if tau > 0 else m.gamma
+        if m.density_relaxation_spacings > 0:
+            # tau = k l0 / V_ref: the same relaxation per spacing travelled at every dt and
+            # speed (a fixed tau in seconds breaks the similarity in V)
+            tau = m.density_relaxation_spacings * self.l0 / reference_speed(case)
+            self.gamma = min(1.0, self.dt / tau)
         if m.density_stiffness_spacings > 0:
             # gamma rho / dt^2 = rho / tau^2 with tau = k l0 / V_ref: the density term's
             # stiffness no longer grows as 1 / dt^2, and it scales with the flow's speed
@@ -411,7 +416,8 @@ class Simulation:
         source is the mixed one of Lee et al. (2011), seed eq. 7:
             (1 - gamma) rho / dt <div u*> - gamma rho / dt^2 (n* - n0) / n0,
         with the divergence named by [mps] divergence, or another [mps] source; gamma is
-        [mps] gamma, or dt / [mps] density_relaxation_time when that is set, times
+        [mps] gamma, or dt / tau when [mps] density_relaxation_time (tau) or
+        density_relaxation_spacings (tau = k l0 / V_ref) is set, times
         [mps] wall_density_term on wall and body rows.
         """
         lc, mp, dt, n_own = self.lc, self.case.mps, self.dt, loc.n_own

@@ -300,6 +300,18 @@ def test_density_stiffness_does_not_change_with_dt():
         assert gamma / dt ** 2 == pytest.approx((v_ref / (k * l0)) ** 2, rel=1e-12)
 
 
+def test_density_relaxation_spacings_is_a_relaxation_time_of_k_l0_over_v_ref():
+    """[mps] density_relaxation_spacings = k: gamma = dt / tau, tau = k l0 / V_ref, so the
+    density mode's decay per unit time is the same at every dt (as with a time in seconds),
+    and tau halves when V_ref doubles (the similarity in speed is kept)."""
+    k, l0, v_ref = 2.0, 0.01, np.sqrt(9.81 * 0.1)
+    for dt in (4e-4, 2e-4, 1e-4):
+        gamma = _gamma(dt, f"density_relaxation_spacings = {k}")[0]
+        assert gamma == pytest.approx(dt * v_ref / (k * l0), rel=1e-12)
+        assert gamma == pytest.approx(_gamma(dt, f"density_relaxation_time = "
+                                                 f"{k * l0 / v_ref!r}")[0], rel=1e-12)
+
+
 def test_new_options_are_validated():
     from parmps.errors import CaseError
     with pytest.raises(CaseError, match="shifting_form"):
@@ -311,9 +323,12 @@ def test_new_options_are_validated():
     with pytest.raises(CaseError, match="surface_normal.*layer"):     # the allowed values
         parse_case(CASE.format(dt=4e-4, mps='surface_normal = "layers"'))
     assert _gamma(4e-4, "shifting = 0.3")[1] is True
-    with pytest.raises(CaseError, match="density_stiffness_spacings"):     # no V_ref
-        parse_case(CASE.format(dt=4e-4, mps="density_stiffness_spacings = 1.0")
-                   + "[fluid]\ngravity = 0.0\n")
+    for key in ("density_stiffness_spacings", "density_relaxation_spacings"):
+        with pytest.raises(CaseError, match=key):     # no V_ref
+            parse_case(CASE.format(dt=4e-4, mps=f"{key} = 1.0") + "[fluid]\ngravity = 0.0\n")
+    with pytest.raises(CaseError, match="one of them"):
+        parse_case(CASE.format(dt=4e-4, mps="density_relaxation_spacings = 1.0\n"
+                                            "density_relaxation_time = 0.01"))
 
 
 def test_wall_density_term_scales_gamma_on_wall_rows_only():
