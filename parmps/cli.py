@@ -68,10 +68,35 @@ def _split_petsc(argv: list[str]) -> tuple[list[str], list[str]]:
     return ours, petsc
 
 
+#: How long the ranks of a failed start wait for each other (s) before ending the job anyway.
+FAIL_WAIT = 20.0
+
+
 def _fail(msg: str, rank: int) -> int:
+    """Rank 0 prints the one line; under mpirun every rank then meets the others before it
+    exits: a rank that exits with code 2 first makes mpirun kill rank 0, sometimes before its
+    line is out.  The meeting is a non-blocking barrier with a deadline, so a rank that did not
+    fail (which the same checks on the same files rule out) cannot make the others hang."""
     if rank == 0:
         error_line(msg)
+    if _world_size() > 1:
+        import time
+
+        from mpi4py import MPI
+        req = MPI.COMM_WORLD.Ibarrier()
+        deadline = time.monotonic() + FAIL_WAIT
+        while not req.Test():
+            if time.monotonic() > deadline:
+                MPI.COMM_WORLD.Abort(EXIT_INPUT)
+            time.sleep(0.005)
     return EXIT_INPUT
+
+
+def _world_size() -> int:
+    for var in ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"):
+        if var in os.environ:
+            return int(os.environ[var])
+    return 1
 
 
 def _world_rank() -> int:
