@@ -113,39 +113,26 @@ def divergence_renormalised(x, u, indptr, indices, re, m0, n_rows, kc=0.0):
     Exact for linear u on any arrangement, a cut support included, where ``divergence_kernel``
     errs by O(jitter) |grad u|: the PPE turns that dt-independent error into a pressure that
     grows as 1 / dt.  Equal to the kernel divergence on the full lattice (M = m0 / 2 I), which
-    it falls back to where M_i is near singular.  Unlike the kernel divergence it is not the
+    it falls back to where M_i is near singular (``_moment_inverse``: a thin jet, where M^-1
+    would amplify the velocity noise across it).  Unlike the kernel divergence it is not the
     number density's rate of change, so it does not hold n* at n0 by itself."""
     out = np.zeros(n_rows)
     for i in range(n_rows):
+        ok, a, b, c = _moment_inverse(x, indptr, indices, re, i, kc)
+        if not ok:
+            a, b, c = 2.0 / m0, 0.0, 2.0 / m0
         s = 0.0
-        mxx = 0.0
-        mxy = 0.0
-        myy = 0.0
-        bxx = 0.0
-        bxy = 0.0
-        byx = 0.0
-        byy = 0.0
         for k in range(indptr[i], indptr[i + 1]):
             j = indices[k]
             dx, dy = _offset(x, i, j)
             r = np.sqrt(dx * dx + dy * dy)
             if r < re and r > 0.0:
-                a = _dw(r, re, kc) / r
+                w = _dw(r, re, kc) / r
                 ux = u[j, 0] - u[i, 0]
                 uy = u[j, 1] - u[i, 1]
-                s += a * (ux * dx + uy * dy)
-                mxx += a * dx * dx
-                mxy += a * dx * dy
-                myy += a * dy * dy
-                bxx += a * ux * dx
-                bxy += a * ux * dy
-                byx += a * uy * dx
-                byy += a * uy * dy
-        det = mxx * myy - mxy * mxy
-        if det > 1e-6 * (mxx + myy) ** 2:
-            out[i] = ((bxx * myy - bxy * mxy) + (byy * mxx - byx * mxy)) / det
-        else:
-            out[i] = 2.0 / m0 * s
+                # tr(B M^-1) with M^-1 = [[a, b], [b, c]]
+                s += w * (ux * (a * dx + b * dy) + uy * (b * dx + c * dy))
+        out[i] = s
     return out
 
 

@@ -108,6 +108,23 @@ def test_renormalised_divergence_is_exact_for_linear_u_on_any_arrangement():
         op.divergence_kernel(y, v, ipy, indy, c.re_n, c.m0, 1)[0], rel=1e-12)
 
 
+def test_renormalised_divergence_falls_back_in_a_one_particle_sheet():
+    """A jet one particle thick (the arrangement, at x*, of the particle kicked to 13.8 m/s in
+    the 5 mm, dt 0.2 ms run: its two neighbours within re nearly on one line) leaves M_i near
+    singular (det M / tr^2 M = 5e-5).  M^-1 would divide the velocity difference across the
+    sheet by its tiny eigenvalue: -2241 1/s, a pressure of 200 rho V^2 on one particle.  The
+    operator reads the kernel divergence there, bounded by the difference quotients."""
+    c = lattice_constants(L0, kc=0.85)
+    x = np.array([[0.0, 0.0], [-1.041, -1.055], [1.102, 1.087]]) * L0
+    u = np.array([[2.3764, 0.6973], [2.6206, 1.0447], [2.0974, 0.6359]])
+    ip, ind = neighbor_lists(x, 1, c.re_n)
+    ren = op.divergence_renormalised(x, u, ip, ind, c.re_n, c.m0, 1, c.kc)[0]
+    ker = op.divergence_kernel(x, u, ip, ind, c.re_n, c.m0, 1, c.kc)[0]
+    assert ren == pytest.approx(ker, rel=1e-12)
+    quotient = np.linalg.norm(u[1:] - u[0], axis=1) / np.linalg.norm(x[1:], axis=1)
+    assert abs(ren) < quotient.max()
+
+
 def test_gradient_perturbed_lattice_within_model_accuracy():
     """On a lattice jittered by 5 % of l0 the first-order model errs by O(jitter): < 20 %."""
     c = lattice_constants(L0)
