@@ -249,13 +249,14 @@ def check_geometry(c: Case) -> None:
     if n_steps > MAX_STEPS:
         raise CaseError(f"[time] t_end = {c.time.t_end:g} s: {n_steps:.3g} steps of dt = "
                         f"{c.time.dt:g} s, at most {MAX_STEPS:.0e}")
-    for key in ("density_stiffness_spacings", "density_relaxation_spacings"):
+    for key in ("density_stiffness_spacings",):
         if getattr(c.mps, key) > 0 and not reference_speed(c) > 0:
             raise CaseError(f"[mps] {key} = {getattr(c.mps, key):g}: needs a reference speed "
                             f"> 0 (the wedge's velocity, else gravity and water depth)")
-    if sum(x > 0 for x in (c.mps.density_relaxation_time, c.mps.density_relaxation_spacings,
+    if sum(x > 0 for x in (c.mps.gamma, c.mps.density_relaxation_time,
+                           c.mps.density_relaxation_spacings,
                            c.mps.density_stiffness_spacings)) > 1:
-        raise CaseError("[mps] density_relaxation_time, density_relaxation_spacings and "
+        raise CaseError("[mps] gamma, density_relaxation_time, density_relaxation_spacings and "
                         "density_stiffness_spacings each set gamma: allowed is one of them")
     if c.mps.position_correction > 0 and c.mps.wall_pressure == "extrapolated":
         raise CaseError(f"[mps] position_correction = {c.mps.position_correction:g}: needs "
@@ -308,6 +309,10 @@ def case_warnings(c: Case) -> list[str]:
     out = []
     mp = c.mps
     u = reference_speed(c)
+    if mp.density_relaxation_spacings > 0 and not u > 0:
+        out.append(f"[mps] density_relaxation_spacings = {mp.density_relaxation_spacings:g}: "
+                   "no reference speed (no wedge velocity, no gravity), so no time scale: "
+                   "the density term is off (gamma 0)")
     step = u * c.time.dt / c.domain.spacing
     if (mp.gamma > 0 and (mp.gradient, mp.divergence) != ("kernel", "kernel") and u > 0
             and step < STEP_PER_SPACING_CHECKED):

@@ -133,9 +133,10 @@ class MPS:
     scheme: str = _f("consistent", choices=("consistent", "paper", "classic"),
                      doc="operator set the other [mps] keys default to (keys given in the "
                          "case override it): \"consistent\" (the consistent gradient, "
-                         "Neumann walls and the linear ghost surface in the PPE, kernel "
-                         "divergence, gamma 0, no compressibility, c1 kernel, Courant "
-                         "shifting at A = 2 with the velocity kept; README Method), "
+                         "Neumann walls and the linear ghost surface in the PPE with the "
+                         "layer normal, the renormalised divergence, the density error "
+                         "relaxed over 2 spacings of travel, no compressibility, c1 kernel, "
+                         "Courant shifting at A = 2 with the velocity kept; README Method), "
                          "\"paper\" (the seed paper as printed: (p_i + p_j) gradient, eq. 4, "
                          "and mixed source, eq. 7, at gamma 0.05, solved walls, Dirichlet "
                          "surface, no shifting), \"classic\" (parmps before the consistent "
@@ -164,11 +165,15 @@ class MPS:
     gamma: float = _f(0.0, lo=0.0, hi=1.0,
                       doc="weight of the density term in the mixed PPE source (Lee et al. "
                           "2011: 0.01-0.05)")
-    divergence: str = _f("kernel", choices=DIVERGENCES.choices(),
+    divergence: str = _f("renormalised", choices=DIVERGENCES.choices(),
                          doc="div u* in the PPE source: the MPS form at re_laplacian (same "
                              "support as the PPE operator; halves the force noise) or "
                              "re_density, or kernel-derivative weights at re_density (the rate "
-                             "of change of n, paired with the kernel gradient)")
+                             "of change of n, paired with the kernel gradient), or those "
+                             "renormalised by the corrective matrix (exact for linear u on any "
+                             "arrangement, so its error does not grow as 1 / dt in the source; "
+                             "the kernel form where a thin jet leaves the matrix near "
+                             "singular)")
     compressibility: float = _f(0.0, lo=0.0, hi=1.0e-5, unit="1/Pa",
                                 doc="quasi-compressibility alpha: rho alpha / dt^2 on the PPE "
                                     "diagonal (no p^n term), which screens the pressure over "
@@ -184,12 +189,14 @@ class MPS:
                                                "speed, else sqrt(g h)): the density term's "
                                                "stiffness rho / tau^2 then does not change "
                                                "with dt")
-    density_relaxation_spacings: float = _f(0.0, lo=0.0, hi=100.0, unit="l0 / V_ref",
+    density_relaxation_spacings: float = _f(2.0, lo=0.0, hi=100.0, unit="l0 / V_ref",
                                             doc="if > 0, gamma = min(1, dt / tau) with tau = "
                                                 "this times l0 / V_ref (V_ref the wedge's "
                                                 "speed, else sqrt(g h)): the density error "
                                                 "decays while the flow travels this many "
-                                                "spacings, at any dt and any speed")
+                                                "spacings, at any dt and any speed (0 with "
+                                                "neither: off; a case giving another gamma "
+                                                "key replaces it)")
     density_relaxation_time: float = _f(0.0, lo=0.0, hi=1.0, unit="s",
                                         doc="if > 0, the density term's weight is gamma = "
                                             "min(1, dt / this) instead of [mps] gamma: the "
@@ -271,7 +278,7 @@ class MPS:
                                     "position by the clipped Taylor step (Lind et al. 2012), "
                                     "or kept, so that the shift conserves momentum and "
                                     "kinetic energy exactly (parmps.shifting)")
-    surface_normal: str = _f("kernel", choices=NORMALS,
+    surface_normal: str = _f("layer", choices=NORMALS,
                              doc="outward normal along which the consistent gradient's linear "
                                  "ghosts lie: -S, the kernel sum's, or -M^-1 S, the "
                                  "renormalised one (Marrone et al. 2010), which keeps still "
@@ -312,17 +319,33 @@ class MPS:
 SCHEMES: dict[str, dict[str, Any]] = {
     "consistent": {},
     "paper": {"kernel": "paper", "gradient": "sum", "divergence": "density", "gamma": 0.05,
+              "density_relaxation_spacings": 0.0, "surface_normal": "kernel",
               "compressibility": 0.0, "wall_pressure": "solved", "free_surface": "dirichlet",
               "shifting": 0.0},
     "classic": {"kernel": "paper", "gradient": "min", "divergence": "laplacian", "gamma": 0.05,
+                "density_relaxation_spacings": 0.0, "surface_normal": "kernel",
                 "compressibility": 1.0e-9, "wall_pressure": "solved",
                 "free_surface": "dirichlet", "shifting": 0.0},
 }
 
+#: The [mps] keys that set the density term's weight gamma: a case that gives one of them
+#: replaces the preset's choice (its other gamma keys drop to 0), not adds to it.
+GAMMA_KEYS = ("gamma", "density_relaxation_time", "density_relaxation_spacings",
+              "density_stiffness_spacings")
+
+
+def with_gamma_given(values: dict[str, Any], given: dict[str, Any]) -> dict[str, Any]:
+    """``values`` (a preset under the case's keys ``given``) with the preset's gamma keys
+    zeroed where the case chose its own: ``gamma = 0.02`` in a "consistent" case means a fixed
+    0.02, not that as well as the preset's density relaxation."""
+    if any(k in given for k in GAMMA_KEYS):
+        values = {**values, **{k: 0.0 for k in GAMMA_KEYS if k not in given}}
+    return values
+
 
 def mps_scheme(scheme: str, **given: Any) -> MPS:
     """The [mps] table of a scheme preset with the keys ``given`` set over it."""
-    return MPS(**{**SCHEMES[scheme], **given, "scheme": scheme})
+    return MPS(**with_gamma_given({**SCHEMES[scheme], **given, "scheme": scheme}, given))
 
 
 @dataclass(frozen=True)

@@ -44,6 +44,7 @@ from .caseschema import (
     Water,
     Wedge,
     mps_scheme,
+    with_gamma_given,
 )
 from .errors import CaseError
 
@@ -139,6 +140,8 @@ def _build(cls, where: str, raw: Any):
             values[f.name] = _check_value(where, f.name, raw[f.name], f)
         elif f.default is MISSING and f.default_factory is MISSING:
             raise CaseError(f"[{where}] missing required key '{f.name}' ({f.metadata['doc']})")
+    if cls is MPS:
+        values = with_gamma_given(values, raw)
     return cls(**values)
 
 
@@ -254,8 +257,11 @@ def mps_json(mps: MPS) -> str:
 
 
 #: [mps] keys whose default changed after mps_settings was first written, with what a file
-#: that does not list them ran with (the shifting default came in the sixteenth session).
-_BEFORE_THE_KEY = {"shifting": 0.0, "shifting_form": "fixed", "shifting_velocity": "taylor"}
+#: that does not list them ran with (the shifting default came in the sixteenth session, the
+#: renormalised divergence, density relaxation and layer normal in the twenty-eighth).
+_BEFORE_THE_KEY = {"shifting": 0.0, "shifting_form": "fixed", "shifting_velocity": "taylor",
+                   "surface_normal": "kernel", "divergence": "kernel",
+                   "density_relaxation_spacings": 0.0}
 
 
 def stored_case(text: str, source: str, mps_settings: str | None) -> Case:
@@ -297,6 +303,8 @@ def replace_case(case: Case, **changes: Any) -> Case:
                 raise CaseError(f"[mps] scheme = {vals['scheme']!r}: allowed values are "
                                 + ", ".join(repr(s) for s in SCHEMES))
             parts[table] = mps_scheme(**vals)           # a new scheme: its preset, then vals
+        elif table == "mps":
+            parts[table] = dataclasses.replace(case.mps, **with_gamma_given(vals, vals))
         else:
             parts[table] = dataclasses.replace(getattr(case, table), **vals)
     new = dataclasses.replace(case, **parts)

@@ -99,8 +99,9 @@ class Simulation:
         if m.density_relaxation_spacings > 0:
             # tau = k l0 / V_ref: the same relaxation per spacing travelled at every dt and
             # speed (a fixed tau in seconds breaks the similarity in V)
-            tau = m.density_relaxation_spacings * self.l0 / reference_speed(case)
-            self.gamma = min(1.0, self.dt / tau)
+            # (no reference speed, no time scale: the density term is off, as warned)
+            v_ref = reference_speed(case)
+            self.gamma = min(1.0, self.dt * v_ref / (m.density_relaxation_spacings * self.l0))
         if m.density_stiffness_spacings > 0:
             # gamma rho / dt^2 = rho / tau^2 with tau = k l0 / V_ref: the density term's
             # stiffness no longer grows as 1 / dt^2, and it scales with the flow's speed

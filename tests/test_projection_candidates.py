@@ -272,8 +272,20 @@ def _gamma(dt, mps=""):
         sim.destroy()
 
 
+def _gamma_of(case):
+    from mpi4py import MPI
+
+    from parmps.solver import Simulation
+    sim = Simulation(case, MPI.COMM_SELF)
+    try:
+        return sim.gamma
+    finally:
+        sim.destroy()
+
+
 def test_density_relaxation_time_gives_a_dt_independent_decay_in_physical_time():
-    assert _gamma(4e-4) == (0.0, True)                   # defaults: gamma 0, shifting on
+    # defaults: the density error relaxed over 2 spacings of travel at V_ref = sqrt(g h)
+    assert _gamma(4e-4) == (pytest.approx(4e-4 * np.sqrt(9.81 * 0.1) / (2 * 0.01)), True)
     assert _gamma(4e-4, 'scheme = "classic"') == (0.05, False)
     tau, k = 2e-3, np.array([0.2, 0.0])       # a long compressive wave along x
 
@@ -323,9 +335,14 @@ def test_new_options_are_validated():
     with pytest.raises(CaseError, match="surface_normal.*layer"):     # the allowed values
         parse_case(CASE.format(dt=4e-4, mps='surface_normal = "layers"'))
     assert _gamma(4e-4, "shifting = 0.3")[1] is True
-    for key in ("density_stiffness_spacings", "density_relaxation_spacings"):
-        with pytest.raises(CaseError, match=key):     # no V_ref
-            parse_case(CASE.format(dt=4e-4, mps=f"{key} = 1.0") + "[fluid]\ngravity = 0.0\n")
+    with pytest.raises(CaseError, match="density_stiffness_spacings"):     # no V_ref
+        parse_case(CASE.format(dt=4e-4, mps="density_stiffness_spacings = 1.0")
+                   + "[fluid]\ngravity = 0.0\n")
+    # the default's relaxation without a V_ref: off, with a warning (a default never fails)
+    from parmps.config import case_warnings
+    still = parse_case(CASE.format(dt=4e-4, mps="") + "[fluid]\ngravity = 0.0\n")
+    assert any("no reference speed" in w for w in case_warnings(still))
+    assert _gamma_of(still) == 0.0
     with pytest.raises(CaseError, match="one of them"):
         parse_case(CASE.format(dt=4e-4, mps="density_relaxation_spacings = 1.0\n"
                                             "density_relaxation_time = 0.01"))

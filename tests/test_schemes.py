@@ -18,9 +18,26 @@ def _mps(lines: str) -> MPS:
 def test_default_is_the_consistent_scheme():
     m = parse_case(small_wedge_toml(45.0, t_end=0.004)).mps
     assert m == MPS() == _mps('scheme = "consistent"')
-    assert (m.gradient, m.divergence, m.gamma, m.compressibility, m.wall_pressure,
-            m.free_surface, m.kernel) == ("consistent", "kernel", 0.0, 0.0, "neumann",
-                                          "linear", "c1")
+    assert (m.gradient, m.divergence, m.gamma, m.density_relaxation_spacings,
+            m.surface_normal, m.compressibility, m.wall_pressure, m.free_surface,
+            m.kernel) == ("consistent", "renormalised", 0.0, 2.0, "layer", 0.0, "neumann",
+                          "linear", "c1")
+
+
+def test_a_gamma_key_in_the_case_replaces_the_presets_density_term():
+    """gamma = 0.02 in a "consistent" case is a fixed 0.02, not that beside the preset's
+    relaxation over 2 spacings; two gamma keys given are one too many (one line)."""
+    m = _mps("gamma = 0.02")
+    assert (m.gamma, m.density_relaxation_spacings) == (0.02, 0.0)
+    m = _mps("density_relaxation_time = 0.01")
+    assert (m.gamma, m.density_relaxation_time, m.density_relaxation_spacings) == (
+        0.0, 0.01, 0.0)
+    assert _mps("density_relaxation_spacings = 3").density_relaxation_spacings == 3.0
+    with pytest.raises(CaseError, match="allowed is one of them"):
+        _mps("gamma = 0.02\ndensity_relaxation_spacings = 2")
+    case = parse_case(small_wedge_toml(45.0, t_end=0.004))
+    m = replace_case(case, mps={"gamma": 0.3}).mps
+    assert (m.gamma, m.density_relaxation_spacings) == (0.3, 0.0)
 
 
 def test_paper_preset_is_the_seed_as_printed_and_given_keys_override_it():
