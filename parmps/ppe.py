@@ -175,6 +175,8 @@ class SolveStats:
     setup_s: float = 0.0
     solve_s: float = 0.0
     rebuilt: bool = True          # a new preconditioner hierarchy was built for this solve
+    retried: bool = False         # failed on the weak-dropped or reused hierarchy, then
+                                  # solved again with one built on the full matrix
 
 
 class _Reused:
@@ -351,11 +353,27 @@ class PressureSolver:
         t2 = time.perf_counter()
         self.ev_solve.begin()
         ksp.solve(b, x)
-        self.ev_solve.end()
-        t3 = time.perf_counter()
         st.iterations = ksp.getIterationNumber()
         st.reason = int(ksp.getConvergedReason())
-        st.rebuilt = not reuse
+        if st.reason < 0 and (reuse or self.P is not None):
+            # The hierarchy was not built on this matrix (an earlier step's, or the one of its
+            # strong entries, [solver] amg_drop) and failed it: 45 deg, 5 mm, dt 0.4 ms on
+            # 2 ranks, step 241, needed 868 iterations with the dropped one, 10 with the full
+            # matrix's.  Once more from the same guess with a hierarchy built on A itself; the
+            # reason is global, so every rank retries.
+            if reuse:               # break the python PC's cycle before dropping it
+                ksp.getPC().setType(PETSc.PC.Type.NONE)
+            ksp.destroy()
+            ksp = self.ksp = self._new_ksp()
+            ksp.setOperators(A, A)
+            x.array[:] = guess
+            ksp.solve(b, x)
+            st.iterations += ksp.getIterationNumber()
+            st.reason = int(ksp.getConvergedReason())
+            st.retried = True
+        self.ev_solve.end()
+        t3 = time.perf_counter()
+        st.rebuilt = not reuse or st.retried
         p = x.array.copy()
         b.destroy()
         x.destroy()

@@ -127,6 +127,11 @@ def run_case(case: Case, comm, output: str, log: Log, restart: dict | None = Non
                     f"particle(s) flew over the tank's walls and left the run "
                     f"({sim.spilled} so far)")
                 spilled = sim.spilled
+            if info.ppe.retried:
+                log(f"step {info.step}: the PPE solve failed with the hierarchy of the matrix's "
+                    f"strong entries ([solver] amg_drop) or of an earlier step and was solved "
+                    f"again with one of the full matrix ({info.ppe.iterations} iterations "
+                    f"in all)")
             if info.rebalanced:
                 log(f"rebalance at step {info.step}: imbalance {info.rebalanced:.3f} > "
                     f"{case.parallel.rebalance_threshold:g}; now {sim.decomp.describe()}")
