@@ -79,6 +79,8 @@ y = [0.0, 0.15]
 [mps]
 collision_distance = 0.0
 gradient = "linear"
+divergence = "kernel"             # what the exact projection needs, and no density
+density_relaxation_spacings = 0.0   # term: the source is the divergence alone
 {mps}
 """
 
@@ -133,6 +135,8 @@ def test_exact_projection_leaves_no_divergence_where_the_laplacian_leaves_most()
 @pytest.mark.parametrize("key, value", [("wall_pressure", '"solved"'),
                                         ("divergence", '"laplacian"'), ("gradient", '"min"')])
 def test_exact_projection_names_what_it_needs(key, value):
+    text = CASE.replace('gradient = "linear"\n', "")
+    if key == "divergence":
+        text = "".join(ln for ln in text.splitlines(True) if not ln.startswith("divergence"))
     with pytest.raises(CaseError, match=f"exact_projection = 0.5: needs {key} = "):
-        parse_case(CASE.replace('gradient = "linear"\n', "").format(
-            mps=f"exact_projection = 0.5\n{key} = {value}"))
+        parse_case(text.format(mps=f"exact_projection = 0.5\n{key} = {value}"))
