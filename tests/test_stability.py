@@ -40,11 +40,14 @@ def test_mps_weight_pair_amplifies_short_waves():
 
 @pytest.mark.parametrize("ops, limit", [
     ({"scheme": "classic", "gradient": "kernel", "divergence": "kernel"}, 5e-3),
-    ({"scheme": "classic"}, None), ({}, 1e-4)])
+    ({"scheme": "classic"}, None), ({}, 2e-4)])
 def test_still_water_stays_still_at_small_dt(comm_self, ops, limit):
     """0.4 m x 0.3 m of water at 10 mm, dt 0.1 ms, 600 steps: with the kernel pair the velocity
     noise stays below 5 mm/s; the classic W / r^2 pair lets it grow past 2 cm/s; the default
-    (consistent) scheme stays below 0.1 mm/s (2.4e-8 m/s measured)."""
+    (consistent) scheme stays below 0.2 mm/s: 1.05e-4 m/s measured, the tail of a transient
+    from its density relaxation, which moves the rows next to the walls towards n0 (the
+    lattice there is not at n0): 2.9e-4 m/s at 0.03 s, 3.4e-5 from 0.2 s on; without the
+    density term 2.5e-8."""
     case = replace_case(load_case(f"{CASES}/still_water.toml"), time={"dt": 1.0e-4},
                         mps=ops)
     sim = Simulation(case, comm_self)
@@ -62,16 +65,17 @@ def test_still_water_stays_still_at_small_dt(comm_self, ops, limit):
 
 def test_still_water_stays_still_for_seconds(comm_self):
     """Issue #14 target 5 in small: 0.2 m x 0.15 m of water at 10 mm, dt 0.5 ms, 2 s (4000
-    steps) with the ghosts along the renormalised normal: rms |u| below 2e-5 m/s (1.3e-6
-    measured; along -S_i, the default, the top row slides: 2.7e-4 m/s at 2 s, 6e-3 at 3 s,
-    growing about 4.5 1/s) and the floor row's pressure within 1 % of rho g (H - y)."""
+    steps) with the default (the ghosts along the layer normal): rms |u| below 4e-5 m/s
+    (1.3e-5 measured at 2 s, at most 2.7e-5 on the way, the density relaxation's start-up at
+    the walls; along -S_i, the default before, the top row slides: 2.7e-4 m/s at 2 s, 6e-3 at
+    3 s, growing about 4.5 1/s) and the floor row's pressure within 1 % of rho g (H - y)
+    (2e-5 measured)."""
     import dataclasses
 
     from parmps.config import Water
     case = load_case(f"{CASES}/still_water.toml")
     case = replace_case(dataclasses.replace(case, water=(Water(x=[0.0, 0.2], y=[0.0, 0.15]),)),
-                        domain={"width": 0.2, "height": 0.25}, time={"dt": 5.0e-4},
-                        mps={"surface_normal": "renormalised"})
+                        domain={"width": 0.2, "height": 0.25}, time={"dt": 5.0e-4})
     sim = Simulation(case, comm_self)
     sim.initialise()
     for _ in range(4000):
@@ -81,7 +85,7 @@ def test_still_water_stays_still_for_seconds(comm_self):
     rms = float(np.sqrt((u ** 2).sum(axis=1).mean()))
     sim.destroy()
     floor = x[:, 1] < 0.01
-    assert rms < 2e-5, rms
+    assert rms < 4e-5, rms
     np.testing.assert_allclose(p[floor], 1000.0 * 9.81 * (0.15 - x[floor, 1]), rtol=0.01)
 
 
