@@ -2,12 +2,12 @@
 1.6 m x 0.9 m tank with 0.6 m of water (the paper's is 3 m x 1.5 m with 1 m of water).
 
 F/(rho V^3 t) fitted over 0.2-0.8 t_sep must lie within 10 % of 4.17 (the paper's MPS value
-for this set-up).  The default (consistent scheme, Courant shifting at A = 2 with the velocity
-kept) reads 4.424 in the paper's tank at 10 mm (fit residual 0.20 of the coefficient) and 4.498
-in this smaller one (0.15).  10 % and not the 5 % of issue #14's target 6 because 10 mm is not
-converged in space: g = 0, 45 deg, the same default reads +4.9 / +6.1 % above the exact value
-at 5 mm (dt 0.4 / 0.2 ms) and the 10 mm runs of the shifting study moved by 5-15 % with A and
-dt (projection_candidates.md, fifteenth and sixteenth sessions).  The classic scheme read 5.35
+for this set-up).  The default (consistent scheme with the renormalised divergence, density
+relaxation over 2 spacings and the layer normal, twenty-eighth session) reads 4.336 in this
+smaller tank at 10 mm (the default before it, with the kernel divergence and -S normal, 4.498;
+4.424 in the paper's tank).  10 % and not the 5 % of issue #14's target 6 because 10 mm is
+not converged in space: g = 0, 45 deg, the 10 mm runs of the shifting study moved by 5-15 %
+with A and dt (projection_candidates.md, fifteenth and sixteenth sessions).  The classic scheme read 5.35
 at 10 mm and 4.62 at 5 mm (gamma 0.05), the (p_i + p_j) gradient 7.0, the consistent scheme
 without shifting 4.18, so a regression of the PPE, the wall treatment, the gradient, the
 shifting or the force formula moves it outside or across most of the band.
@@ -69,11 +69,10 @@ def test_paper_45deg_at_10mm_force_coefficient(at_dt_04ms):
 
 def test_10mm_force_coefficient_moves_little_when_dt_halves(at_dt_04ms, tmp_path, comm_self):
     """Issue #14 target 1 at the suite's resolution: the same case at dt 0.2 ms.  The default
-    reads 4.498 / 4.924 at dt 0.4 / 0.2 ms (+9.5 %); the consistent scheme without shifting
-    4.285 / 5.143 (+20 %).  At 5 mm, g = 0 the
-    default's pair is 3.612 / 3.652 (1.1 %): 10 mm is coarse for the jet root, where a
-    single-step swing of the force still moves a fit by several per cent, so the band is 13 %,
-    between the two schemes."""
+    reads 4.336 / 4.617 at dt 0.4 / 0.2 ms (+6.5 %; the default before it 4.498 / 4.924,
+    +9.5 %; the consistent scheme without shifting 4.285 / 5.143, +20 %).  At 5 mm, g = 0 the
+    default reads 3.524 / 3.585 (1.7 %): 10 mm is coarse for the jet root, where a single-step
+    swing of the force still moves a fit by several per cent, so the band is 13 %."""
     c_coarse, _ = at_dt_04ms
     c_fine, _ = _coefficient(tmp_path, comm_self, 2.0e-4)
     assert abs(c_fine / c_coarse - 1.0) < 0.13, (c_coarse, c_fine)
