@@ -8,9 +8,9 @@ smaller tank at 10 mm (the default before it, with the kernel divergence and -S 
 4.424 in the paper's tank).  10 % and not the 5 % of issue #14's target 6 because 10 mm is
 not converged in space: g = 0, 45 deg, the 10 mm runs of the shifting study moved by 5-15 %
 with A and dt (projection_candidates.md, fifteenth and sixteenth sessions).  The classic
-scheme read 5.35 at 10 mm and 4.62 at 5 mm (gamma 0.05), the (p_i + p_j) gradient 7.0, the consistent scheme
-without shifting 4.18, so a regression of the PPE, the wall treatment, the gradient, the
-shifting or the force formula moves it outside or across most of the band.
+scheme read 5.35 at 10 mm and 4.62 at 5 mm (gamma 0.05), the (p_i + p_j) gradient 7.0, the
+consistent scheme without shifting 4.18, so a regression of the PPE, the wall treatment, the
+gradient, the shifting or the force formula moves it outside or across most of the band.
 
 The smaller tank (a third of the particles) raises the coefficient by 1.7 % at 10 mm; it does
 not hide a regression: the classic scheme reads 5.44 in it (5.35 in the paper's tank), 30 %
