@@ -249,10 +249,10 @@ def check_geometry(c: Case) -> None:
     if n_steps > MAX_STEPS:
         raise CaseError(f"[time] t_end = {c.time.t_end:g} s: {n_steps:.3g} steps of dt = "
                         f"{c.time.dt:g} s, at most {MAX_STEPS:.0e}")
-    for key in ("density_stiffness_spacings",):
-        if getattr(c.mps, key) > 0 and not reference_speed(c) > 0:
-            raise CaseError(f"[mps] {key} = {getattr(c.mps, key):g}: needs a reference speed "
-                            f"> 0 (the wedge's velocity, else gravity and water depth)")
+    if c.mps.density_stiffness_spacings > 0 and not reference_speed(c) > 0:
+        raise CaseError(f"[mps] density_stiffness_spacings = "
+                        f"{c.mps.density_stiffness_spacings:g}: needs a reference speed > 0 "
+                        f"(the wedge's velocity, else gravity and water depth)")
     if sum(x > 0 for x in (c.mps.gamma, c.mps.density_relaxation_time,
                            c.mps.density_relaxation_spacings,
                            c.mps.density_stiffness_spacings)) > 1:

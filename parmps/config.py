@@ -260,8 +260,7 @@ def mps_json(mps: MPS) -> str:
 #: that does not list them ran with (the shifting default came in the sixteenth session, the
 #: renormalised divergence, density relaxation and layer normal in the twenty-eighth).
 _BEFORE_THE_KEY = {"shifting": 0.0, "shifting_form": "fixed", "shifting_velocity": "taylor",
-                   "surface_normal": "kernel", "divergence": "kernel",
-                   "density_relaxation_spacings": 0.0}
+                   "surface_normal": "kernel", "density_relaxation_spacings": 0.0}
 
 
 def stored_case(text: str, source: str, mps_settings: str | None) -> Case:
