@@ -134,6 +134,17 @@ def _check_outline_resolved(c: Case) -> None:
                             "wall and dummy layers there): widen it or use a finer spacing")
 
 
+def _check_mirrored(c: Case) -> None:
+    """arrangement = "mirrored" needs a section that is its own mirror image about the
+    vertical through its apex."""
+    from .geometry import body_outline, mirror_axis
+    if c.wedge.arrangement == "mirrored" and mirror_axis(body_outline(c)) is None:
+        why = (f"heeled {c.wedge.heel_deg:g} deg" if c.wedge.heel_deg
+               else "its outline is not symmetric about the apex's vertical")
+        raise CaseError(f'[wedge] arrangement = "mirrored": the section is not mirror-symmetric '
+                        f'({why}); allowed: "uniform" or "lattice"')
+
+
 def _least_deadrise(c: Case) -> float:
     """The wedge's deadrise, or the least inclination (deg, at least 5, the wedge's lower
     bound) of an outline's edges up either side as placed (heeled; ``geometry.side_path``):
@@ -205,6 +216,7 @@ def check_geometry(c: Case) -> None:
             if min(h, half) < 4 * l0:
                 raise CaseError(f"[wedge] height {h:g} m / half-width {half:g} m: must be at "
                                 f"least 4 spacings ({4 * l0:g} m) to be resolved")
+        _check_mirrored(c)
         if not (left + l0 <= ax <= d.width - right - l0):
             raise CaseError(f"[wedge] apex = {w.apex}: x must be in [{left + l0:g}, "
                             f"{d.width - right - l0:g}] m so the body stays inside the tank")

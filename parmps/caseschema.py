@@ -88,12 +88,15 @@ class Wedge:
     velocity: float = _f(1.0, lo=0.0, hi=50.0, unit="m/s",
                          doc="constant downward entry speed V (> 0; with motion = "
                              "\"free_heave\" the initial one, 0: released at rest)")
-    arrangement: str = _f("uniform", choices=("uniform", "lattice"),
+    arrangement: str = _f("uniform", choices=("uniform", "lattice", "mirrored"),
                           doc="boundary particles: evenly spaced along the sides (paper's improved "
-                              "layout) or lattice points selected inside the outline (original)")
+                              "layout), lattice points selected inside the outline (original), "
+                              "or the uniform layout's half right of the apex and its mirror "
+                              "image (a section symmetric about the apex's vertical only)")
     wall_offset: float = _f(0.5, lo=0.0, hi=1.0, unit="l0",
-                            doc="uniform arrangement: wall layer this far inside the outline "
-                                "(0.5: particle volumes end at the outline, as at tank walls)")
+                            doc="uniform and mirrored arrangements: wall layer this far "
+                                "inside the outline (0.5: particle volumes end at the outline, "
+                                "as at tank walls)")
     motion: str = _f("prescribed", choices=MOTIONS,
                      doc="constant velocity; velocity against time from velocity_table; or "
                          "free heave: vertical motion under gravity and the fluid force from "

@@ -10,7 +10,8 @@ Particle kinds (the ``kind`` field, also written to HDF5):
     4 BODY_DUMMY  body dummy
 
 All particles sit on the lattice ((i + 1/2) l0, (j + 1/2) l0) with the tank's inner corner at the
-origin, except the body in the "uniform" arrangement, whose layers run parallel to its sides.
+origin, except the body in the "uniform" and "mirrored" arrangements, whose layers run parallel
+to its sides.
 """
 from __future__ import annotations
 
@@ -270,6 +271,49 @@ def _uniform_body(outline: np.ndarray, l0: float, layers: int, wall_layers: int,
     return np.vstack(pts), np.concatenate(kinds), np.vstack(an)
 
 
+def mirror_axis(poly: np.ndarray) -> float | None:
+    """x of the vertical line through vertex 0 (the apex or keel) about which the outline is
+    its own mirror image, or None if it is not (to 1e-9 of its size)."""
+    x0 = poly[0, 0]
+    mirrored = np.c_[2.0 * x0 - poly[:, 0], poly[:, 1]]
+    tol = 1e-9 * max(1.0, float(np.ptp(poly, axis=0).max()))
+    gaps = np.hypot(*(mirrored[:, None, :] - poly[None, :, :]).transpose(2, 0, 1))
+    return x0 if bool(np.all(gaps.min(axis=1) <= tol)) else None
+
+
+#: Particles of a mirror-symmetric layout nearer its axis than this many spacings are put on
+#: it: their mirror images would lie closer than the layers' 0.6 l0 minimum.
+AXIS_SNAP = 0.3
+
+
+def _mirrored_layout(x: np.ndarray, kind: np.ndarray, an: np.ndarray, x0: float, l0: float
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The layout's half right of x = x0 and its mirror image, the particles within AXIS_SNAP
+    l0 of the axis put on it (one kept where two land within 0.6 l0, walls before dummies).
+
+    ([wedge] arrangement = "mirrored".)  The edge-by-edge layers pick the dummies where two
+    edges meet in edge order, so the uniform layout of a symmetric section is not quite
+    symmetric (45 deg, 5 mm: three dummies at the apex up to 0.011 l0 off the axis), a seed
+    that the jet root's step-to-step events amplify into a side force of 5-10 % of Fy.
+    Mirrored, an upright entry keeps |Fx| / Fy at round-off."""
+    near = np.abs(x[:, 0] - x0) <= AXIS_SNAP * l0
+    right = x[:, 0] > x0 + AXIS_SNAP * l0
+    on = np.flatnonzero(near)
+    on = on[np.lexsort((x[on, 1], kind[on]))]          # walls (lower codes) first, then by y
+    kept: list[int] = []
+    for i in on:
+        if all(abs(x[i, 1] - x[j, 1]) >= 0.6 * l0 for j in kept):
+            kept.append(int(i))
+    axis = np.array(sorted(kept), np.int64)
+    xa = np.c_[np.full(len(axis), x0), x[axis, 1]]
+    ana = np.c_[np.zeros(len(axis)), an[axis, 1]]
+    flip = np.array([-1.0, 1.0])
+    xr = x[right]
+    return (np.vstack([xa, xr, np.c_[2.0 * x0 - xr[:, 0], xr[:, 1]]]),
+            np.concatenate([kind[axis], kind[right], kind[right]]),
+            np.vstack([ana, an[right], an[right] * flip]))
+
+
 def _lattice_body(poly: np.ndarray, l0: float, layers: int, wall_layers: int,
                   general: bool = False):
     """Lattice points on or inside the outline (the paper's original, staircase arrangement).
@@ -345,8 +389,10 @@ def build_particles(case: Case) -> InitialState:
             bx, bk, ban = _uniform_body(up, l0, nl, d.wall_layers, w.wall_offset)
             bx = np.c_[2.0 * w.apex[0] - bx[:, 0], bx[:, 1]]
             ban = ban * np.array([-1.0, 1.0])
-        elif w.arrangement == "uniform":
+        elif w.arrangement in ("uniform", "mirrored"):
             bx, bk, ban = _uniform_body(poly, l0, nl, d.wall_layers, w.wall_offset)
+            if w.arrangement == "mirrored":     # symmetric (casecheck._check_mirrored)
+                bx, bk, ban = _mirrored_layout(bx, bk, ban, poly[0, 0], l0)
         else:
             bx, bk, ban = _lattice_body(poly, l0, nl, d.wall_layers, bool(w.outline))
         # Water lattice points inside the body or closer than half a spacing to it give way.
