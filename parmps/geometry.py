@@ -295,7 +295,9 @@ def _mirrored_layout(x: np.ndarray, kind: np.ndarray, an: np.ndarray, x0: float,
     edges meet in edge order, so the uniform layout of a symmetric section is not quite
     symmetric (45 deg, 5 mm: three dummies at the apex up to 0.011 l0 off the axis), a seed
     that the jet root's step-to-step events amplify into a side force of 5-10 % of Fy.
-    Mirrored, an upright entry keeps |Fx| / Fy at round-off."""
+    Mirrored, an upright entry starts symmetric to round-off, which the jet root amplifies
+    in turn (45 deg, g = 0: |Fx| / Fy below 3e-8 to 0.09 s at 10 mm, 1.3e-7 to 0.05 s at
+    5 mm, then up to 0.08)."""
     near = np.abs(x[:, 0] - x0) <= AXIS_SNAP * l0
     right = x[:, 0] > x0 + AXIS_SNAP * l0
     on = np.flatnonzero(near)
