@@ -140,7 +140,7 @@ def _check_mirrored(c: Case) -> None:
     from .geometry import body_outline, mirror_axis
     if c.wedge.arrangement == "mirrored" and mirror_axis(body_outline(c)) is None:
         why = (f"heeled {c.wedge.heel_deg:g} deg" if c.wedge.heel_deg
-               else "its outline is not symmetric about the apex's vertical")
+               else "its outline is not symmetric about the vertical through vertex 0")
         raise CaseError(f'[wedge] arrangement = "mirrored": the section is not mirror-symmetric '
                         f'({why}); allowed: "uniform" or "lattice"')
 

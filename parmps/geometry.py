@@ -273,12 +273,14 @@ def _uniform_body(outline: np.ndarray, l0: float, layers: int, wall_layers: int,
 
 def mirror_axis(poly: np.ndarray) -> float | None:
     """x of the vertical line through vertex 0 (the apex or keel) about which the outline is
-    its own mirror image, or None if it is not (to 1e-9 of its size)."""
+    its own mirror image, or None if it is not (to 1e-9 of its size).  Vertex by vertex:
+    the mirror image of vertex i of a CCW outline is vertex -i (the mirror reverses the
+    order), so a symmetric set of vertices joined in another order does not pass."""
     x0 = poly[0, 0]
     mirrored = np.c_[2.0 * x0 - poly[:, 0], poly[:, 1]]
     tol = 1e-9 * max(1.0, float(np.ptp(poly, axis=0).max()))
-    gaps = np.hypot(*(mirrored[:, None, :] - poly[None, :, :]).transpose(2, 0, 1))
-    return x0 if bool(np.all(gaps.min(axis=1) <= tol)) else None
+    back = mirrored[(-np.arange(len(poly))) % len(poly)]
+    return x0 if bool(np.all(np.hypot(*(back - poly).T) <= tol)) else None
 
 
 #: Particles of a mirror-symmetric layout nearer its axis than this many spacings are put on
@@ -289,7 +291,9 @@ AXIS_SNAP = 0.3
 def _mirrored_layout(x: np.ndarray, kind: np.ndarray, an: np.ndarray, x0: float, l0: float
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The layout's half right of x = x0 and its mirror image, the particles within AXIS_SNAP
-    l0 of the axis put on it (one kept where two land within 0.6 l0, walls before dummies).
+    l0 of the axis put on it: one kept where two land within 0.6 l0 of each other (walls
+    before dummies; a kept wall carries the force weights of the walls merged into it, so
+    they still close the outline), a dummy dropped within 0.6 l0 of a particle off the axis.
 
     ([wedge] arrangement = "mirrored".)  The edge-by-edge layers pick the dummies where two
     edges meet in edge order, so the uniform layout of a symmetric section is not quite
@@ -298,19 +302,30 @@ def _mirrored_layout(x: np.ndarray, kind: np.ndarray, an: np.ndarray, x0: float,
     Mirrored, an upright entry starts symmetric to round-off, which the jet root amplifies
     in turn (45 deg, g = 0: |Fx| / Fy below 3e-8 to 0.09 s at 10 mm, 1.3e-7 to 0.05 s at
     5 mm, then up to 0.08)."""
+    from scipy.spatial import cKDTree
+
+    gap = 0.6 * l0
     near = np.abs(x[:, 0] - x0) <= AXIS_SNAP * l0
     right = x[:, 0] > x0 + AXIS_SNAP * l0
+    xr = x[right]
     on = np.flatnonzero(near)
     on = on[np.lexsort((x[on, 1], kind[on]))]          # walls (lower codes) first, then by y
+    if len(xr) and len(on):       # (the distance to a right particle is that to its image)
+        d, _ = cKDTree(xr).query(np.c_[np.full(len(on), x0), x[on, 1]])
+        on = on[(d >= gap) | (kind[on] == BODY)]
     kept: list[int] = []
+    weight: dict[int, float] = {}
     for i in on:
-        if all(abs(x[i, 1] - x[j, 1]) >= 0.6 * l0 for j in kept):
+        host = next((j for j in kept if abs(x[i, 1] - x[j, 1]) < gap), None)
+        if host is None:
             kept.append(int(i))
+            weight[int(i)] = float(an[i, 1])
+        elif kind[i] == BODY:
+            weight[host] += float(an[i, 1])
     axis = np.array(sorted(kept), np.int64)
     xa = np.c_[np.full(len(axis), x0), x[axis, 1]]
-    ana = np.c_[np.zeros(len(axis)), an[axis, 1]]
+    ana = np.c_[np.zeros(len(axis)), [weight[int(i)] for i in axis]]
     flip = np.array([-1.0, 1.0])
-    xr = x[right]
     return (np.vstack([xa, xr, np.c_[2.0 * x0 - xr[:, 0], xr[:, 1]]]),
             np.concatenate([kind[axis], kind[right], kind[right]]),
             np.vstack([ana, an[right], an[right] * flip]))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from parmps.config import CaseError, parse_case, replace_case
+from parmps.config import Case, CaseError, parse_case, replace_case
 from parmps.geometry import BODY, BODY_DUMMY, build_particles, mirror_axis, wedge_outline
 from parmps.solver import Simulation
 from tests_helpers import small_wedge_toml
@@ -22,7 +22,7 @@ FLARE = [[0.0, 0.0], [0.06, 0.104], [0.25, 0.214], [0.25, 0.3], [-0.25, 0.3], [-
 
 
 def _case(arrangement: str, shape: str = "deadrise_deg = 45.0\nheight = 0.15",
-          extra: str = "") -> object:
+          extra: str = "") -> Case:
     text = small_wedge_toml(45.0, arrangement=arrangement).replace(
         "deadrise_deg = 45.0\nheight = 0.15", shape)
     return parse_case(text.replace("[time]", extra + "\n[time]"))
@@ -40,29 +40,39 @@ def test_mirror_axis_finds_symmetric_outlines_only():
     assert mirror_axis(up) == 0.6
     assert mirror_axis(np.asarray(FLARE) + [0.3, 0.1]) == 0.3
     assert mirror_axis(up + np.array([[0.0, 0.0], [0.01, 0.0], [0.0, 0.0]])) is None
+    # a symmetric set of vertices joined in an order that is not
+    crossed = np.array([[0, 0], [2, .5], [1, 2], [2, 3], [-1, 2], [-2, 3], [-2, .5]], float)
+    assert mirror_axis(crossed) is None
 
 
 @pytest.mark.parametrize("shape", ["deadrise_deg = 30.0\nheight = 0.15",
                                    "deadrise_deg = 45.0\nheight = 0.15",
                                    "deadrise_deg = 60.0\nheight = 0.15",
+                                   # the first walls up the sides within 0.3 l0 of the axis
+                                   "deadrise_deg = 79.6\nheight = 0.3",
+                                   "deadrise_deg = 46.9\nheight = 0.054\nwall_offset = 0.25",
                                    f"outline = {FLARE}"])
 def test_mirrored_layout_is_its_own_mirror_image(shape):
-    """Every body wall and dummy has its mirror image in the layout (to 1e-12 l0), the force
-    weights mirror (their x parts cancel), no two body particles come closer than the uniform
-    layout's closest pair, and the count stays within a few particles of it."""
+    """Every body wall and dummy has its mirror image in the layout (to 1e-12 l0); the force
+    weights still close the outline (they sum to zero, their vertical parts as the uniform
+    layout's); no two body particles come closer than the uniform layout's
+    closest pair or 0.6 l0; the count stays within a few particles of the uniform one's."""
     mir, uni = (build_particles(_case(a, shape)) for a in ("mirrored", "uniform"))
     x0 = 0.6
     for kind in (BODY, BODY_DUMMY):
         xm = mir.x[mir.kind == kind]
         assert _mismatch(xm, x0) < 1e-12, kind
         assert abs(len(xm) - int((uni.kind == kind).sum())) <= 4, kind
-    body = np.isin(mir.kind, (BODY, BODY_DUMMY))
-    an = mir.area_normal[mir.kind == BODY]
-    assert abs(an[:, 0].sum()) < 1e-12 * np.abs(an).sum()
-    closest = [cKDTree(s.x[np.isin(s.kind, (BODY, BODY_DUMMY))]).query(
-        s.x[np.isin(s.kind, (BODY, BODY_DUMMY))], k=2)[0][:, 1].min() for s in (mir, uni)]
-    assert closest[0] >= closest[1] - 1e-12 and closest[0] > 0.3 * L0
-    assert np.array_equal(mir.x[~body], uni.x[~np.isin(uni.kind, (BODY, BODY_DUMMY))])
+    an, an_u = (s.area_normal[s.kind == BODY] for s in (mir, uni))
+    length = np.linalg.norm(an_u, axis=1).sum()
+    assert np.abs(an.sum(axis=0)).max() < 1e-12 * length
+    # walls merged on the axis keep their vertical weights; their horizontal ones cancel
+    assert abs(np.abs(an[:, 1]).sum() - np.abs(an_u[:, 1]).sum()) < 1e-9 * length
+    body, body_u = (np.isin(s.kind, (BODY, BODY_DUMMY)) for s in (mir, uni))
+    closest = [cKDTree(s.x[b]).query(s.x[b], k=2)[0][:, 1].min()
+               for s, b in ((mir, body), (uni, body_u))]
+    assert closest[0] >= min(closest[1], 0.6 * L0) - 1e-12
+    assert np.array_equal(mir.x[~body], uni.x[~body_u])
 
 
 def test_uniform_layout_of_the_45_deg_wedge_is_not_quite_symmetric():

@@ -98,9 +98,9 @@ def test_output_file_layout(wedge_run):
 
 def test_body_wall_weights_sum_to_the_outline():
     """The force weights (outward normal x boundary length) of the wedge's wall particles close
-    the outline: sum n ds = 0, sum |n ds| = perimeter; for both arrangements."""
+    the outline: sum n ds = 0, sum |n ds| = perimeter; for every arrangement."""
     from parmps.geometry import build_particles
-    for arr in ("uniform", "lattice"):
+    for arr in ("uniform", "lattice", "mirrored"):
         case = parse_case(small_wedge_toml(30.0, arrangement=arr))
         st = build_particles(case)
         an = st.area_normal[st.kind == BODY]
