@@ -283,6 +283,11 @@ def mirror_axis(poly: np.ndarray) -> float | None:
     return x0 if bool(np.all(np.hypot(*(back - poly).T) <= tol)) else None
 
 
+def _mirrored(x: np.ndarray, an: np.ndarray, x0: float) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and force weights mirrored about the vertical x = x0."""
+    return np.c_[2.0 * x0 - x[:, 0], x[:, 1]], an * np.array([-1.0, 1.0])
+
+
 #: Particles of a mirror-symmetric layout nearer its axis than this many spacings are put on
 #: it: their mirror images would lie closer than the layers' 0.6 l0 minimum.
 AXIS_SNAP = 0.3
@@ -325,10 +330,9 @@ def _mirrored_layout(x: np.ndarray, kind: np.ndarray, an: np.ndarray, x0: float,
     axis = np.array(sorted(kept), np.int64)
     xa = np.c_[np.full(len(axis), x0), x[axis, 1]]
     ana = np.c_[np.zeros(len(axis)), [weight[int(i)] for i in axis]]
-    flip = np.array([-1.0, 1.0])
-    return (np.vstack([xa, xr, np.c_[2.0 * x0 - xr[:, 0], xr[:, 1]]]),
-            np.concatenate([kind[axis], kind[right], kind[right]]),
-            np.vstack([ana, an[right], an[right] * flip]))
+    xl, anl = _mirrored(xr, an[right], x0)
+    return (np.vstack([xa, xr, xl]), np.concatenate([kind[axis], kind[right], kind[right]]),
+            np.vstack([ana, an[right], anl]))
 
 
 def _lattice_body(poly: np.ndarray, l0: float, layers: int, wall_layers: int,
@@ -404,8 +408,7 @@ def build_particles(case: Case) -> InitialState:
             up = heeled_wedge_outline(tuple(w.apex), w.deadrise_deg, case.wedge_height(),
                                       -w.heel_deg)
             bx, bk, ban = _uniform_body(up, l0, nl, d.wall_layers, w.wall_offset)
-            bx = np.c_[2.0 * w.apex[0] - bx[:, 0], bx[:, 1]]
-            ban = ban * np.array([-1.0, 1.0])
+            bx, ban = _mirrored(bx, ban, w.apex[0])
         elif w.arrangement in ("uniform", "mirrored"):
             bx, bk, ban = _uniform_body(poly, l0, nl, d.wall_layers, w.wall_offset)
             if w.arrangement == "mirrored":     # symmetric (casecheck._check_mirrored)
