@@ -40,7 +40,7 @@ from .consistent import consistent_rows
 from .decomp import Decomposition
 from .freesurface import full_sum, ghost_knots, ghost_weight
 from .geometry import BODY, DUMMY, FLUID, WALL, body_outline, build_particles
-from .impermeable import keep_out
+from .impermeable import keep_out, trigger_depth
 from .kernel import KERNEL_TANGENT, lattice_constants
 from .neighbors import cell_order, neighbor_lists_laplacian, subset_lists
 from .ppe import PressureSolver, log_event
@@ -136,6 +136,8 @@ class Simulation:
         self.position_f = m.position_correction
         self.exact_w = m.exact_projection
         self.returned = 0       # fluid particles put back on the body outline (impermeable)
+        self.keep_out_depth = (trigger_depth(case.wedge.arrangement) if case.wedge is not None
+                               else 0.0)
         self.spilled = 0        # fluid particles that flew over the tank's walls (removed)
         self.first_spill: float | None = None     # the time of the first
         self.diffusion = DIFFUSION[m.shifting_form]
@@ -576,7 +578,7 @@ class Simulation:
         if self.case.wedge is not None:      # the body at its new place is impermeable
             outline = body_outline(self.case, self.body_ref + dt * self.body_vel)
             P["x"], P["u"], returned = keep_out(P["x"], P["u"], fluid_own, outline,
-                                                self.body_vel, self.l0)
+                                                self.body_vel, self.l0, self.keep_out_depth)
         P, fluid_own, spilled = self._spill(P, fluid_own)
         speed = np.hypot(P["u"][fluid_own, 0], P["u"][fluid_own, 1])
         bad_nan = not (np.isfinite(P["x"]).all() and np.isfinite(P["u"]).all()

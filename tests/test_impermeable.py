@@ -3,7 +3,7 @@ losing only the part of its velocity (relative to the body) that points into the
 import numpy as np
 
 from parmps.geometry import polygon_depth, wedge_outline
-from parmps.impermeable import TRIGGER, keep_out
+from parmps.impermeable import TRIGGER, TRIGGER_LATTICE, keep_out, trigger_depth
 
 L0 = 0.01
 
@@ -42,3 +42,23 @@ def test_nothing_moves_when_no_fluid_is_that_deep():
     u = rng.normal(size=x.shape)
     x1, u1, count = keep_out(x, u, np.ones(len(x), bool), poly, np.array([0.0, -1.0]), L0)
     assert count == 0 and x1 is x and u1 is u
+
+
+def test_the_lattice_staircase_returns_fluid_from_its_own_depth():
+    """A lattice body's notches reach 1 l0 into the outline: fluid deeper than TRIGGER_LATTICE
+    goes back, the uniform arrangements keep their wall layer's 0.5 l0."""
+    assert trigger_depth("lattice") == TRIGGER_LATTICE < TRIGGER
+    assert trigger_depth("uniform") == trigger_depth("mirrored") == TRIGGER
+    poly = wedge_outline((1.0, 0.5), 30.0, 0.2)
+    n = np.array([np.sin(np.pi / 6), -np.cos(np.pi / 6)])     # right side's outward normal
+    foot = np.array([1.0, 0.5]) + 0.1 * np.array([np.cos(np.pi / 6), np.sin(np.pi / 6)])
+    depths = np.array([0.1, 0.3, 0.45])
+    x = foot - depths[:, None] * L0 * n
+    u = np.zeros_like(x)
+    fluid = np.ones(3, bool)
+    v_body = np.array([0.0, -1.0])
+    assert keep_out(x, u, fluid, poly, v_body, L0, trigger_depth("uniform"))[2] == 0
+    x1, _, count = keep_out(x, u, fluid, poly, v_body, L0, trigger_depth("lattice"))
+    assert count == 2
+    assert np.array_equal(x1[0], x[0])
+    np.testing.assert_allclose(x1[1:], [foot, foot], atol=1e-12)
