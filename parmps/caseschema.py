@@ -114,6 +114,14 @@ class Wedge:
     horizontal_velocity: float = _f(0.0, lo=-50.0, hi=50.0, unit="m/s",
                                     doc="constant horizontal velocity (oblique entry; with a "
                                         "table, its horizontal_velocity column instead)")
+    force_pressure: str = _f("outline", choices=("outline", "particles"),
+                             doc="pressure the body force integrates: each wet wall "
+                                 "particle's carried to its nearest point of the outline "
+                                 "along the wall condition's gradient rho (g - a), the "
+                                 "pressure on the body's surface, or read at the wall "
+                                 "particle itself, which sits inside the outline (0.5 l0 for "
+                                 "the uniform arrangement: the buoyancy short by rho g l0 / 2 "
+                                 "per unit of waterplane width, 5 % for a 10 cm hull at 1 cm)")
 
 
 @dataclass(frozen=True)

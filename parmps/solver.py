@@ -39,7 +39,7 @@ from .config import Case, case_dir, ppe_options, reference_speed
 from .consistent import consistent_rows
 from .decomp import Decomposition
 from .freesurface import full_sum, ghost_knots, ghost_weight
-from .geometry import BODY, DUMMY, FLUID, WALL, body_outline, build_particles
+from .geometry import BODY, DUMMY, FLUID, WALL, body_outline, build_particles, nearest_on_outline
 from .impermeable import keep_out, trigger_depth
 from .kernel import KERNEL_TANGENT, lattice_constants
 from .neighbors import cell_order, neighbor_lists_laplacian, subset_lists
@@ -572,11 +572,13 @@ class Simulation:
         body, advance the clock; returns (Fx, Fy, max fluid speed, fluid kinetic energy, gauge
         pressures)."""
         P, dec, dt = self.parts, self.decomp, self.dt
-        f_loc = -(P["p"][:, None] * P["an"]).sum(axis=0) if len(P["p"]) else np.zeros(2)
+        outline = None
+        if self.case.wedge is not None:     # the body at its new place, where its walls are
+            outline = body_outline(self.case, self.body_ref + dt * self.body_vel)
+        f_loc = -(self._force_pressure(outline)[:, None] * P["an"]).sum(axis=0)
         fluid_own = P["kind"] == FLUID
         returned = 0
-        if self.case.wedge is not None:      # the body at its new place is impermeable
-            outline = body_outline(self.case, self.body_ref + dt * self.body_vel)
+        if outline is not None:             # the body is impermeable
             P["x"], P["u"], returned = keep_out(P["x"], P["u"], fluid_own, outline,
                                                 self.body_vel, self.l0, self.keep_out_depth)
         P, fluid_own, spilled = self._spill(P, fluid_own)
@@ -605,6 +607,22 @@ class Simulation:
         self.step_no += 1
         self.t = self.step_no * dt
         return float(fx), float(fy), float(vmax), float(ke_tot), readings(sums[6:])
+
+    def _force_pressure(self, outline: np.ndarray | None) -> np.ndarray:
+        """The pressure the body force integrates, per owned particle ([wedge]
+        force_pressure): a wet wall particle's p + rho (g - a) . (q - x), q its nearest point
+        of the outline, with the wall condition's rho (g - a) (the Neumann rows'), so the
+        force is that on the body's surface; or p at the particle."""
+        P = self.parts
+        if outline is None or self.case.wedge.force_pressure == "particles":
+            return P["p"]
+        wet = (P["kind"] == BODY) & (P["p"] > 0.0)
+        if not wet.any():
+            return P["p"]
+        foot, _ = nearest_on_outline(P["x"][wet], outline)
+        p = P["p"].copy()
+        p[wet] += (foot - P["x"][wet]) @ self.q_of_kind[BODY]
+        return np.maximum(p, 0.0)
 
     def _outside(self, xf: np.ndarray) -> np.ndarray:
         """Which of these positions lie outside the tank's box (walls, dummies and 1 m of air

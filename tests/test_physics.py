@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from parmps.config import load_case, parse_case, replace_case
-from parmps.geometry import BODY, FLUID, WALL
+from parmps.geometry import BODY, FLUID, WALL, area_below, body_outline
 from parmps.solver import Simulation
 from tests_helpers import CASES, small_wedge_toml
 
@@ -138,3 +138,26 @@ def test_kinetic_energy_series_is_the_fluids(wedge_run):
             assert ke[i] == pytest.approx(0.5 * rho * l0 ** 2 * (uv ** 2).sum(), rel=1e-5)
     assert bal["work"][-1] == pytest.approx(speed * np.trapz(fy, t), rel=1e-12)
     assert bal["ratio"][-1] == pytest.approx(ke[-1] / bal["work"][-1])
+
+
+def test_a_held_hull_carries_its_buoyancy(comm_self):
+    """The floating hull's section held at its draft in still water: the force on its
+    outline is rho g A_sub within 2 % (0.05-0.15 s, the start's slosh averaged out); read at
+    the wall particles, half a spacing inside the outline, it falls short by rho g (l0 / 2)
+    cos 45 deg across the 0.1 m V bottom, 4.7 % of it ([wedge] force_pressure)."""
+    base = load_case(f"{CASES}/floating_hull.toml")
+    buoyancy = base.fluid.density * base.fluid.gravity * area_below(body_outline(base), 0.3)
+    read = {}
+    for where in ("outline", "particles"):
+        # held: a prescribed speed of 0.1 um/s moves it 30 nm over the run
+        case = replace_case(base, wedge={"motion": "prescribed", "velocity": 1e-7,
+                                         "mass": 0.0, "force_pressure": where})
+        sim = Simulation(case, comm_self)
+        sim.initialise()
+        fy = np.array([sim.step().fy for _ in range(300)])
+        sim.destroy()
+        read[where] = fy[100:].mean() / buoyancy
+    assert read["outline"] == pytest.approx(1.0, abs=0.02)
+    short = 0.5 * base.domain.spacing * math.cos(math.pi / 4) * 0.1 * base.fluid.density \
+        * base.fluid.gravity / buoyancy
+    assert read["outline"] - read["particles"] == pytest.approx(short, rel=0.2)
