@@ -179,11 +179,12 @@ def replace_rows(ip, cols, vals, ip2, cols2, vals2, take):
 
 
 @numba.njit(cache=True, inline="always")
-def height_above_fluid(x, kind, indptr, indices, i, re, qx, qy, qn, r1, pen):
-    """min over the fluid f within re of solid i of q^ . (r_f - r_i) + pen max(0, (r_if - r1) /
-    (re - r1))^2 (q^ = q / qn, down): i's height above the highest fluid near it, the fluid from
-    r1 on counting with a penalty rising to ``pen`` at re (none with pen = 0); inf if no fluid
-    lies within re."""
+def height_above_fluid(x, kind, indptr, indices, i, re, qx, qy, qn, r1, pen, lx=0.0, ly=0.0):
+    """min over the fluid f within re of solid i of q^ . (r_f - r_i - l) + pen max(0, (r_if -
+    r1) / (re - r1))^2 (q^ = q / qn, down; l = (lx, ly) moves the reference point from r_i to
+    where fluid touching the solid's surface would sit): i's height above the highest fluid
+    near it, the fluid from r1 on counting with a penalty rising to ``pen`` at re (none with
+    pen = 0); inf if no fluid lies within re."""
     h = np.inf
     for k in range(indptr[i], indptr[i + 1]):
         j = indices[k]
@@ -194,7 +195,7 @@ def height_above_fluid(x, kind, indptr, indices, i, re, qx, qy, qn, r1, pen):
         r2 = dx * dx + dy * dy
         if r2 >= re * re:
             continue
-        up = (qx * dx + qy * dy) / qn
+        up = (qx * (dx - lx) + qy * (dy - ly)) / qn
         if pen > 0.0:
             ramp = max(0.0, (np.sqrt(r2) - r1) / (re - r1))
             up += pen * ramp * ramp
@@ -203,9 +204,12 @@ def height_above_fluid(x, kind, indptr, indices, i, re, qx, qy, qn, r1, pen):
 
 
 @numba.njit(cache=True)
-def air_solids(x, kind, indptr, indices, re, q_of, depth, n_rows):
+def air_solids(x, kind, indptr, indices, re, q_of, depth, n_rows, lift):
     """Owned walls and dummies above the water: some fluid lies within re, all of it more
-    than ``depth`` below them along q = rho (g - a) of their boundary (none with q = 0).
+    than ``depth`` below them along q = rho (g - a) of their boundary (none with q = 0),
+    measured from r_i + lift_i: for a body's solids the point half a spacing outside the
+    outline straight out from them, where the fluid touching it sits, so that a flat bottom
+    with fluid only below it is wet (0 for the tank's: their water line is the question).
 
     The fluid rows, the dummies' rows and the correction's gradient leave them out, so that a
     fluid particle at the waterline sees the air above it as missing on both sides of the wall
@@ -224,7 +228,8 @@ def air_solids(x, kind, indptr, indices, re, q_of, depth, n_rows):
         qn = np.hypot(qx, qy)
         if qn <= 0.0:
             continue
-        h = height_above_fluid(x, kind, indptr, indices, i, re, qx, qy, qn, re, 0.0)
+        h = height_above_fluid(x, kind, indptr, indices, i, re, qx, qy, qn, re, 0.0,
+                               lift[i, 0], lift[i, 1])
         out[i] = h < np.inf and h > depth
     return out
 

@@ -392,7 +392,8 @@ class Simulation:
             # the body's wall condition (RigidBody.wall_acceleration: none for a free body)
             self.q_of_kind[BODY] = self.rho * (self.g - self.body.wall_acceleration())
             air = nm.air_solids(loc.x, loc.kind, loc.indptr, loc.indices, lc.re_lap,
-                                self.q_of_kind, nm.AIR_DEPTH * self.l0, loc.n_own)
+                                self.q_of_kind, nm.AIR_DEPTH * self.l0, loc.n_own,
+                                self._contact_lift(loc))
             if mp.solids_above_water != "air":      # the tank's solids only: a body keeps it
                 air &= loc.kind[:loc.n_own] >= BODY
             free[air] = nm.AIR
@@ -411,6 +412,23 @@ class Simulation:
                     free[dry & wall_kinds[loc.kind[:loc.n_own]]] = nm.AIR
         solved = self._with_halo(solved=free)["solved"]
         return nd, surf_own, solved
+
+    def _contact_lift(self, loc: Local) -> np.ndarray:
+        """Per owned particle, the step from a body solid to the point 0.5 l0 outside the
+        body's outline straight out from it (at x*, the body at its new place), where fluid in
+        contact sits; 0 elsewhere (``neumann.air_solids``)."""
+        lift = np.zeros((loc.n_own, 2))
+        solid = loc.kind[:loc.n_own] >= BODY
+        if self.case.wedge is None or not solid.any():
+            return lift
+        outline = body_outline(self.case, self.body_ref + self.dt * self.body_vel)
+        xs = loc.x[:loc.n_own][solid]
+        foot, depth = nearest_on_outline(xs, outline)
+        inside = depth > 1e-9 * self.l0          # (on the outline: no direction, no lift)
+        step = foot - xs
+        step[inside] *= (1.0 + 0.5 * self.l0 / depth[inside])[:, None]
+        lift[solid] = step
+        return lift
 
     def _assemble(self, loc: Local, nd: np.ndarray, solved: np.ndarray) -> np.ndarray:
         """Hand the PPE matrix to the solver and return the right-hand side of its rows.

@@ -161,3 +161,47 @@ def test_a_held_hull_carries_its_buoyancy(comm_self):
     short = 0.5 * base.domain.spacing * math.cos(math.pi / 4) * 0.1 * base.fluid.density \
         * base.fluid.gravity / buoyancy
     assert read["outline"] - read["particles"] == pytest.approx(short, rel=0.2)
+
+
+BARGE = """
+[case]
+name = "barge"
+[domain]
+width = 0.9
+height = 0.4
+spacing = 0.01
+[fluid]
+gravity = 9.81
+[[water]]
+x = [0.0, 0.9]
+y = [0.0, 0.2]
+[wedge]
+outline = [[0.0, 0.0], [0.15, 0.015], [0.15, 0.1], [-0.15, 0.1], [-0.15, 0.015]]
+apex = [0.45, 0.16]
+velocity = 1.0e-7     # held: 40 nm over the run
+[time]
+dt = 5.0e-4
+t_end = 1.0
+"""
+
+
+def test_a_flat_bottomed_barge_at_its_draft_is_carried(comm_self):
+    """A 0.3 m wide barge of 5.7 deg deadrise held at a 4 cm keel draft (10 mm): the water
+    under its bottom touches it from below only.  Its wall particles there count as wet (the
+    air rule measures from where touching fluid sits, neumann.air_solids), so the bottom is
+    pressed by the water, not a free surface: the force over 0.1-0.2 s is rho g A_sub within
+    15 % and the water under it stays still (no particle faster than 0.5 m/s).  Measured from
+    the wall particles themselves the bottom was air: 2.5 N/m of 96 at 5 ms, and a particle
+    drawn up into it at 15 m/s by 84 ms."""
+    case = parse_case(BARGE)
+    buoyancy = 1000.0 * 9.81 * area_below(body_outline(case), 0.2)
+    sim = Simulation(case, comm_self)
+    sim.initialise()
+    fy, vmax = [], 0.0
+    for _ in range(400):
+        info = sim.step()
+        fy.append(info.fy)
+        vmax = max(vmax, info.max_speed)
+    sim.destroy()
+    assert np.mean(fy[200:]) == pytest.approx(buoyancy, rel=0.15)
+    assert vmax < 0.5

@@ -3,10 +3,11 @@
 
 F/(rho V^3 t) fitted over 0.2-0.8 t_sep must lie within 10 % of 4.17 (the paper's MPS value
 for this set-up).  The default (consistent scheme with the renormalised divergence, density
-relaxation over 2 spacings and the layer normal, twenty-eighth session) reads 4.441 in this
-smaller tank at 10 mm with the pressure carried to the outline (thirtieth session; 4.336 read
-at the wall particles; the default before it, with the kernel divergence and -S normal,
-4.498, 4.424 in the paper's tank).  10 % and not the 5 % of issue #14's target 6 because 10 mm is
+relaxation over 2 spacings and the layer normal, twenty-eighth session) reads 4.409 in this
+smaller tank at 10 mm (4.363 at half the dt) with the pressure carried to the outline and
+the body's air rule measured from its surface (thirtieth session; 4.336 / 4.721 before; the
+default before it, with the kernel divergence and -S normal, 4.498, 4.424 in the paper's
+tank).  10 % and not the 5 % of issue #14's target 6 because 10 mm is
 not converged in space: g = 0, 45 deg, the 10 mm runs of the shifting study moved by 5-15 %
 with A and dt (projection_candidates.md, fifteenth and sixteenth sessions).  The classic
 scheme read 5.35 at 10 mm and 4.62 at 5 mm (gamma 0.05), the (p_i + p_j) gradient 7.0, the

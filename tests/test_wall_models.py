@@ -173,7 +173,8 @@ def test_solids_above_the_water_are_left_out():
     x, kind = x[water], kind[water].astype(np.int64)
     ip, ind = neighbor_lists(x, len(x), LC.re_lap, L0)
     q_of = np.tile([0.0, -RHO * G], (5, 1))
-    air = air_solids(x, kind, ip, ind, LC.re_lap, q_of, AIR_DEPTH * L0, len(x))
+    air = air_solids(x, kind, ip, ind, LC.re_lap, q_of, AIR_DEPTH * L0, len(x),
+                     np.zeros((len(x), 2)))
     solid = kind != FLUID
     dist = np.linalg.norm(x[:, None, :] - x[None, kind == FLUID, :], axis=2).min(axis=1)
     near = solid & (dist < LC.re_lap)                              # fluid within re_lap
@@ -181,7 +182,7 @@ def test_solids_above_the_water_are_left_out():
     np.testing.assert_array_equal(air[near], x[near, 1] > 7.5 * L0)
     assert not air[kind == FLUID].any()
     assert not air_solids(x, kind, ip, ind, LC.re_lap, 0.0 * q_of, AIR_DEPTH * L0,
-                          len(x)).any()
+                          len(x), np.zeros((len(x), 2))).any()
 
 
 def test_dry_solids_are_the_walls_without_fluid_and_the_dummies_without_wet_walls():

@@ -95,7 +95,8 @@ def test_blended_presence_is_the_air_rule_at_rest_and_continuous_as_the_water_cl
         return x, kind, dummy_presence(x, kind, walls, ip, ind, len(x)), (ip, ind)
 
     x, kind, at_rest, (ip, ind) = phi(0.0)
-    air = air_solids(x, kind, ip, ind, lc.re_lap, q_of, AIR_DEPTH * L0, len(x))
+    air = air_solids(x, kind, ip, ind, lc.re_lap, q_of, AIR_DEPTH * L0, len(x),
+                     np.zeros((len(x), 2)))
     seen = (kind != FLUID) & (np.linalg.norm(x[:, None] - x[None, kind == FLUID], axis=2).min(1)
                              < lc.re_lap)
     assert seen.sum() > 30 and air[seen].sum() >= 8
