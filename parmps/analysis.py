@@ -112,6 +112,8 @@ def running_mean(t: ArrayLike, y: ArrayLike, span: float = 0.005
     ok = np.isfinite(t) & np.isfinite(y)
     t, y = t[ok], y[ok]
     h = int(round(span / float(np.median(np.diff(t))))) // 2 if t.size > 1 else 0
+    if 2 * h + 1 > t.size:          # no box fits (np.convolve would return the box's length)
+        return t, y, np.full(t.size, np.nan)
     mean = np.convolve(y, np.ones(2 * h + 1) / (2 * h + 1), mode="same")
     mean[:h] = np.nan
     mean[t.size - h:] = np.nan

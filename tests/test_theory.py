@@ -242,6 +242,8 @@ def test_coefficient_swing_reads_a_slow_oscillation_of_the_coefficient() -> None
     assert analysis.coefficient_swing(t, c0 * t, window) < 1e-12
     _, _, mean = analysis.running_mean(t, c0 * t)        # a line is its own running mean
     assert np.isnan(mean[:12]).all() and np.isnan(mean[-12:]).all()
+    short = analysis.running_mean(t[:10], c0 * t[:10])[2]  # shorter than the 25-sample box
+    assert short.shape == (10,) and np.isnan(short).all()
     assert np.allclose(mean[12:-12], c0 * t[12:-12], rtol=1e-12)
     tau = np.arange(-12, 13) * dt
     d, e = np.cos(w * tau).mean(), (tau * np.sin(w * tau)).mean()
