@@ -157,7 +157,8 @@ def fig_coefficient(runs: dict, out: str) -> None:
             late = tau > 0.005
             line, = ax.plot(tau[late], mean[late] / (scale * tau[late]), lw=0.9,
                             label=f"{name} (swing {_n(r['swing'], '.0%')})")
-            ax.axhline(r["fit"].coefficient, color=line.get_color(), ls="--", lw=0.8)
+            if r["fit"].coefficient is not None:    # (None: a run short of its window)
+                ax.axhline(r["fit"].coefficient, color=line.get_color(), ls="--", lw=0.8)
             if not shaded:
                 ax.axvspan(*r["fit"].window, color="C2", alpha=0.06)
                 shaded = True
