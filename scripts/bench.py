@@ -25,6 +25,8 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: mpirun options of a 1-rank job: unbound (Open MPI would bind it to core 0)
+UNBOUND = ["--bind-to", "none"]
 
 
 def worker(case_path: str, steps: int, warmup: int, out_json: str, spacing: float,
@@ -129,8 +131,11 @@ def main() -> int:
         base = None
         for n in [int(r) for r in a.ranks.split(",")]:
             tmp = f"/tmp/parmps-bench-{os.getpid()}-{n}.json"
-            cmd = ["mpirun", "--oversubscribe", "-n", str(n), sys.executable, __file__, a.case,
-                   "--steps", str(a.steps), "--warmup", str(a.warmup), "--worker", tmp]
+            # one rank unbound: Open MPI binds every 1-rank job to core 0, so two at once
+            # would share it
+            cmd = ["mpirun", "--oversubscribe", "-n", str(n)] + UNBOUND * (n == 1) + [
+                sys.executable, __file__, a.case,
+                "--steps", str(a.steps), "--warmup", str(a.warmup), "--worker", tmp]
             if sp:
                 cmd += ["--spacing", str(sp)]
             if scheme:

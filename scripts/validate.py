@@ -32,6 +32,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PYTHON = os.path.join(ROOT, ".venv", "bin", "python")
 DEFAULT_RESULTS = os.path.join(ROOT, "results", "validation", "runs")
 DEFAULT_OUT = os.path.join(ROOT, "results", "validation")
+#: mpirun options of a 1-rank job: unbound (Open MPI would bind it to core 0)
+UNBOUND = ["--bind-to", "none"]
 #: Validation cases, cheapest first, with their default t_end (s).
 CASES: dict[str, float] = {
     "wedge45_10mm": 0.12, "wedge45_7p5mm": 0.12,
@@ -118,8 +120,9 @@ def run_case(name: str, ranks: int, t_end: float, results: str) -> int:
     if finished(out, t_end):
         print(f"{name:15s} skipped (finished output {out} is there)", flush=True)
         return 0
-    base = ["mpirun", "--oversubscribe", "-n", str(ranks), PYTHON, "-m", "parmps", case_path,
-            "-o", out, "--t-end", f"{t_end:g}", "-q"]
+    # one rank unbound: Open MPI binds every 1-rank job to core 0 (two at once share it)
+    base = ["mpirun", "--oversubscribe", "-n", str(ranks)] + UNBOUND * (ranks == 1) + [
+        PYTHON, "-m", "parmps", case_path, "-o", out, "--t-end", f"{t_end:g}", "-q"]
     t0 = time.perf_counter()
     code = None
     if os.path.isfile(ckpt) and os.path.isfile(out):
