@@ -251,6 +251,13 @@ class MPS:
                         doc="wall velocity in the PPE source's divergence: the wall's own, or "
                             "its normal part with the fluid's tangential one (a free-slip "
                             "wall: sliding past wall particles is not compression)")
+    tank_wall_gradient: str = _f("particles", choices=("particles", "mirror"),
+                                 doc="what the pressure gradient of a fluid row next to a "
+                                     "side wall of the tank (its support short of the floor) "
+                                     "reads beyond that wall: the wall and dummy particles, or "
+                                     "the mirror images of the fluid across the wall line with "
+                                     "their pressures (ghost fluid: the free surface continues "
+                                     "beyond the wall; parmps.mirror)")
     shifting: float = _f(2.0, lo=0.0, hi=5.0,
                          doc="particle shifting coefficient A after the correction (Lind et al. "
                              "2012; 0: off): fluid moved by -D grad C (C a Wendland-kernel "

@@ -42,6 +42,7 @@ from .freesurface import full_sum, ghost_knots, ghost_weight
 from .geometry import BODY, DUMMY, FLUID, WALL, body_outline, build_particles, nearest_on_outline
 from .impermeable import keep_out, trigger_depth
 from .kernel import KERNEL_TANGENT, lattice_constants
+from .mirror import mirrored_support
 from .neighbors import cell_order, neighbor_lists_laplacian, subset_lists
 from .ppe import PressureSolver, log_event
 from .schemes import DIVERGENCES, GRADIENTS, SOURCES
@@ -531,8 +532,14 @@ class Simulation:
         sp, si = loc.sp, loc.si
         if self.neumann:            # the solids above the water are not there
             sp, si = nm.without(sp, si, loc.air, n_own)
-        grad = self.gradient(loc.x, p, sp, si, lc, n_own, self.case.mps.surface_normal,
-                             loc.presence)
+        xg = loc.x
+        if self.case.mps.tank_wall_gradient == "mirror":
+            xg, p, sp, si = mirrored_support(loc.x, p, loc.kind == FLUID, _IS_TANK[loc.kind],
+                                             sp, si, lc.re_n, self.case.domain.width, n_own)
+        presence = loc.presence
+        if presence is not None and len(xg) > len(presence):    # the images are all there
+            presence = np.r_[presence, np.ones(len(xg) - len(presence))]
+        grad = self.gradient(xg, p, sp, si, lc, n_own, self.case.mps.surface_normal, presence)
         fluid_own = P["kind"] == FLUID
         du = np.zeros((n_own, 2))
         du[fluid_own] = -dt / self.rho * grad[fluid_own]

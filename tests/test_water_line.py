@@ -13,12 +13,14 @@ from tests_helpers import CASES
 WIDTH, DEPTH, L0 = 0.4, 0.3, 0.01            # cases/still_water.toml
 
 
-def _corner_error(comm, above: str, amplitude: float = 0.5 * L0, span: float = 0.2) -> float:
+def _corner_error(comm, above: str, amplitude: float = 0.5 * L0, span: float = 0.2,
+                  mps: dict | None = None) -> float:
     """RMS over the first ``span`` seconds of the two top corner particles' vertical acceleration
-    less the linear sloshing mode's (``theory.sloshing_mode``), relative to omega^2 a."""
+    less the linear sloshing mode's (``theory.sloshing_mode``), relative to omega^2 a; ``mps``
+    (default: the renormalised normal) the [mps] keys besides solids_above_water."""
     case = load_case(f"{CASES}/still_water.toml")
-    case = replace_case(case, mps={"solids_above_water": above, "surface_normal": "renormalised"},
-                        time={"t_end": 10.0})
+    mps = {"surface_normal": "renormalised"} if mps is None else mps
+    case = replace_case(case, mps={"solids_above_water": above} | mps, time={"t_end": 10.0})
     sim = Simulation(case, comm)
     try:
         sim.initialise()
