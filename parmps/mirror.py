@@ -26,8 +26,8 @@ import numpy as np
 
 @numba.njit(cache=True)
 def _slots(x, fluid, re, width):
-    """The image's slot of every fluid particle within re of a side wall (-1 elsewhere) and
-    which wall it images across (0 left, 1 right)."""
+    """The image's slot of every fluid particle within re of a side wall (-1 elsewhere, slots
+    in particle order) and which wall it images across (0 left, 1 right)."""
     n = x.shape[0]
     slot = np.full(n, -1, np.int64)
     side = np.zeros(n, np.int64)
@@ -41,7 +41,7 @@ def _slots(x, fluid, re, width):
             slot[j] = m
             side[j] = 0 if dl <= dr else 1
             m += 1
-    return slot, side, m
+    return slot, side
 
 
 @numba.njit(cache=True)
@@ -84,10 +84,10 @@ def mirrored_support(x: np.ndarray, p: np.ndarray, fluid: np.ndarray, solid: np.
     """(x, p, indptr, indices) extended by the side walls' images (module docstring): the
     images follow the particles (rows and halo) in x and p, and the rows i < n_rows near a
     side wall list them in place of the tank's ``solid`` particles (walls and dummies)."""
-    slot, side, m = _slots(x, fluid, re, width)
+    slot, side = _slots(x, fluid, re, width)
     src = np.flatnonzero(slot >= 0)
     img = x[src].copy()
-    img[:, 0] = np.where(side[src] == 0, -img[:, 0], 2.0 * width - img[:, 0])
+    img[:, 0] = 2.0 * np.where(side[src] == 0, 0.0, width) - img[:, 0]     # 2 x_w - x_j
     ptr = np.zeros(n_rows + 1, np.int64)
     args = (x, fluid, solid, slot, side, indptr, indices, re, width, n_rows, len(x), ptr)
     _walk(*args, np.empty(0, indices.dtype), False)

@@ -532,13 +532,12 @@ class Simulation:
         sp, si = loc.sp, loc.si
         if self.neumann:            # the solids above the water are not there
             sp, si = nm.without(sp, si, loc.air, n_own)
-        xg = loc.x
+        xg, presence = loc.x, loc.presence
         if self.case.mps.tank_wall_gradient == "mirror":
             xg, p, sp, si = mirrored_support(loc.x, p, loc.kind == FLUID, _IS_TANK[loc.kind],
                                              sp, si, lc.re_n, self.case.domain.width, n_own)
-        presence = loc.presence
-        if presence is not None and len(xg) > len(presence):    # the images are all there
-            presence = np.r_[presence, np.ones(len(xg) - len(presence))]
+            if presence is not None:        # the images are all there
+                presence = np.r_[presence, np.ones(len(xg) - len(presence))]
         grad = self.gradient(xg, p, sp, si, lc, n_own, self.case.mps.surface_normal, presence)
         fluid_own = P["kind"] == FLUID
         du = np.zeros((n_own, 2))

@@ -26,14 +26,14 @@ import subprocess
 import sys
 import time
 
+from bench import UNBOUND
+
 from parmps.errors import EXIT_INTERRUPTED
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PYTHON = os.path.join(ROOT, ".venv", "bin", "python")
 DEFAULT_RESULTS = os.path.join(ROOT, "results", "validation", "runs")
 DEFAULT_OUT = os.path.join(ROOT, "results", "validation")
-#: mpirun options of a 1-rank job: unbound (Open MPI would bind it to core 0)
-UNBOUND = ["--bind-to", "none"]
 #: Validation cases, cheapest first, with their default t_end (s).
 CASES: dict[str, float] = {
     "wedge45_10mm": 0.12, "wedge45_7p5mm": 0.12,
