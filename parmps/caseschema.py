@@ -258,6 +258,12 @@ class MPS:
                                      "the mirror images of the fluid across the wall line with "
                                      "their pressures (ghost fluid: the free surface continues "
                                      "beyond the wall; parmps.mirror)")
+    body_gradient: str = _f("particles", choices=("particles", "mirror"),
+                            doc="the same for a fluid row next to a straight edge of the body "
+                                "(its support short of the edge's vertices): the body's wall "
+                                "and dummy particles, or the mirror images of the fluid across "
+                                "the edge, their pressures continued by the wall condition "
+                                "rho (g - a) . n (parmps.mirror)")
     shifting: float = _f(2.0, lo=0.0, hi=5.0,
                          doc="particle shifting coefficient A after the correction (Lind et al. "
                              "2012; 0: off): fluid moved by -D grad C (C a Wendland-kernel "

@@ -42,7 +42,7 @@ from .freesurface import full_sum, ghost_knots, ghost_weight
 from .geometry import BODY, DUMMY, FLUID, WALL, body_outline, build_particles, nearest_on_outline
 from .impermeable import keep_out, trigger_depth
 from .kernel import KERNEL_TANGENT, lattice_constants
-from .mirror import mirrored_support
+from .mirror import Mirrors, mirrored_support, outline_mirrors, tank_mirrors
 from .neighbors import cell_order, neighbor_lists_laplacian, subset_lists
 from .ppe import PressureSolver, log_event
 from .schemes import DIVERGENCES, GRADIENTS, SOURCES
@@ -533,9 +533,9 @@ class Simulation:
         if self.neumann:            # the solids above the water are not there
             sp, si = nm.without(sp, si, loc.air, n_own)
         xg, presence = loc.x, loc.presence
-        if self.case.mps.tank_wall_gradient == "mirror":
-            xg, p, sp, si = mirrored_support(loc.x, p, loc.kind == FLUID, _IS_TANK[loc.kind],
-                                             sp, si, lc.re_n, self.case.domain.width, n_own)
+        mirrors = self._mirrors()
+        if mirrors is not None:
+            xg, p, sp, si = mirrored_support(loc.x, p, loc.kind, sp, si, mirrors, lc.re_n, n_own)
             if presence is not None:        # the images are all there
                 presence = np.r_[presence, np.ones(len(xg) - len(presence))]
         grad = self.gradient(xg, p, sp, si, lc, n_own, self.case.mps.surface_normal, presence)
@@ -546,6 +546,18 @@ class Simulation:
         P["x"] = xs + dt * du
         P["p"] = p_own
         P["surface"] = surf_own
+
+    def _mirrors(self) -> Mirrors | None:
+        """The wall lines the gradient reads as mirrors ([mps] tank_wall_gradient,
+        body_gradient; parmps.mirror), the body at x*; None for none."""
+        mp, re = self.case.mps, self.lc.re_n
+        out = []
+        if mp.tank_wall_gradient == "mirror":
+            out.append(tank_mirrors(self.case.domain.width, re, self.rho * self.g))
+        if mp.body_gradient == "mirror" and self.case.wedge is not None:
+            outline = body_outline(self.case, self.body_ref + self.dt * self.body_vel)
+            out.append(outline_mirrors(outline, re, self.q_of_kind[BODY]))
+        return sum(out[1:], out[0]) if out else None
 
     def _position(self, loc: Local, solved: np.ndarray) -> None:
         """The position correction of ``parmps.position`` at x^{n+1}, solved with this step's

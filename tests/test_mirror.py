@@ -5,7 +5,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 from test_water_line import _corner_error
 
-from parmps.mirror import mirrored_support
+from parmps.mirror import mirrored_support, tank_mirrors
 
 L0 = 0.01
 
@@ -31,7 +31,9 @@ def test_images_complete_a_wall_rows_support_and_leave_the_rest():
     its source's pressure.  Rows whose support reaches the floor, rows beyond re of the wall
     and the solids keep their lists."""
     x, fluid, re, indptr, indices, p = _lattice_by_a_wall()
-    xa, pa, ptr, idx = mirrored_support(x, p, fluid, ~fluid, indptr, indices, re, 1.0, len(x))
+    kind = np.where(fluid, 0, 1)                    # fluid and tank walls
+    xa, pa, ptr, idx = mirrored_support(x, p, kind, indptr, indices,
+                                        tank_mirrors(1.0, re, [0.0, -9810.0]), re, len(x))
     full = sorted((a, b) for a in range(-2, 3) for b in range(-2, 3) if 0 < a * a + b * b <= 4.41)
     for y in (0.055, 0.105, 0.155):
         for xr in (0.005, 0.015):
@@ -59,3 +61,48 @@ def test_mirror_walls_carry_the_standing_waves_corner(comm_self):
     mirror = _corner_error(comm_self, "air", mps={"tank_wall_gradient": "mirror"})
     assert mirror <= 0.15
     assert particles >= 5 * mirror
+
+
+def test_images_across_a_slanted_body_edge_carry_the_hydrostatic_field():
+    """A 45 deg wedge (apex (0, 0.1) m, knuckles 0.15 m out) in a lattice of still water with
+    p = rho g (H - y): a fluid row beside a side's middle lists no body particle, its images are
+    the reflections of itself and its fluid neighbours across the side, and each image's
+    pressure p_j + q . (r_j' - r_j), q = rho g, is the hydrostatic pressure at the image (the
+    normal gradient continued across a slanted wall; rows within re / 2 of it have images
+    within re).  Rows within re of a vertex (the keel) keep their lists."""
+    from parmps.geometry import BODY, nearest_on_outline, polygon_depth
+    from parmps.mirror import outline_mirrors
+    xs, ys = np.arange(-20, 20) * L0 + 0.5 * L0, np.arange(0, 30) * L0 + 0.5 * L0
+    gx, gy = np.meshgrid(xs, ys)
+    x = np.c_[gx.ravel(), gy.ravel()]
+    poly = np.array([[0.0, 0.1], [0.15, 0.25], [0.15, 0.4], [-0.15, 0.4], [-0.15, 0.25]])
+    inside = polygon_depth(x, poly) > 0.0
+    _, dist = nearest_on_outline(x, poly)
+    keep = inside | (dist > 0.3 * L0)
+    x, inside = x[keep], inside[keep]
+    kind = np.where(inside, BODY, 0)
+    re = 2.1 * L0
+    lists = [[j for j in nb if j != i] for i, nb in enumerate(cKDTree(x).query_ball_point(x, re))]
+    indptr = np.r_[0, np.cumsum([len(nb) for nb in lists])].astype(np.int64)
+    indices = np.concatenate([np.array(nb, np.int64) for nb in lists])
+    rho_g = np.array([0.0, -1000.0 * 9.81])
+    p = -rho_g[1] * (0.3 - x[:, 1])
+    xa, pa, ptr, idx = mirrored_support(x, p, kind, indptr, indices,
+                                        outline_mirrors(poly, re, rho_g), re, len(x))
+    n = np.array([1.0, -1.0]) / np.sqrt(2.0)               # the right side's outward normal
+    side = (~inside) & (np.abs((x - [0.0, 0.1]) @ n) < 0.5 * re) & (x[:, 0] > 0.0)
+    side &= (x[:, 1] > 0.15) & (x[:, 1] < 0.2)
+    assert side.sum() >= 4
+    for i in np.flatnonzero(side):
+        nb = idx[ptr[i]:ptr[i + 1]]
+        real, img = nb[nb < len(x)], nb[nb >= len(x)]
+        assert not inside[real].any() and len(img) > 0
+        back = xa[img] - 2.0 * ((xa[img] - [0.0, 0.1]) @ n)[:, None] * n     # reflected back
+        src = cKDTree(x).query(back)[1]
+        np.testing.assert_allclose(back, x[src], atol=1e-12)
+        assert set(src) <= set(real) | {i}
+        np.testing.assert_allclose(pa[img], -rho_g[1] * (0.3 - xa[img, 1]), rtol=0, atol=1e-9)
+    keel = (~inside) & (np.hypot(x[:, 0], x[:, 1] - 0.1) < re)
+    assert keel.any()
+    for i in np.flatnonzero(keel):
+        np.testing.assert_array_equal(idx[ptr[i]:ptr[i + 1]], indices[indptr[i]:indptr[i + 1]])
