@@ -332,6 +332,14 @@ class MPS:
                                doc="n* below this fraction of n0: candidate, checked by |F|")
     surface_asymmetry: float = _f(0.9, lo=0.0, hi=2.0,
                                   doc="candidate is surface when |F| > this times |F|0")
+    surface_fade: str = _f("density", choices=("density", "source"),
+                           doc="free_surface \"ghost\" / \"linear\": what fades out where the "
+                               "support is cut by the surface (n* from surface_n_high down to "
+                               "surface_n_low n0): the source's density term, or the whole "
+                               "source (the divergence too, which a cut support does not "
+                               "measure: a sparse surface particle then takes its pressure "
+                               "from its neighbours and ghosts; projection_candidates.md, "
+                               "thirty-fourth session)")
     collision_distance: float = _f(0.5, lo=0.0, hi=1.0, unit="l0",
                                    doc="collision guard distance (0 disables)")
     collision_restitution: float = _f(0.2, lo=0.0, hi=1.0, doc="collision restitution")

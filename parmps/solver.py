@@ -462,8 +462,11 @@ class Simulation:
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         gamma = self.gamma_of_kind[loc.kind[:n_own]]
         if self.ghost_surface:      # no density term where the support is cut by the surface
-            gamma = gamma * self._surface_fade(nd)
+            fade = self._surface_fade(nd)
+            gamma = gamma * fade
         src = self.source(div, nd, lc.n0, gamma, self.rho, dt)
+        if self.ghost_surface and self.case.mps.surface_fade == "source":
+            src = src * fade        # nor a divergence, which a cut support does not measure
         scale = self._row_scale()
         rhs_all = np.where(solved[:n_own] == 1, scale * src, 0.0)
         if self.neumann:
