@@ -286,6 +286,9 @@ def check_geometry(c: Case) -> None:
     if c.mps.surface_n_low > c.mps.surface_n_high:
         raise CaseError(f"[mps] surface_n_low = {c.mps.surface_n_low:g}: must not exceed "
                         f"surface_n_high = {c.mps.surface_n_high:g}")
+    if c.mps.sparse_n_low > c.mps.sparse_n_high:
+        raise CaseError(f"[mps] sparse_n_low = {c.mps.sparse_n_low:g}: must not exceed "
+                        f"sparse_n_high = {c.mps.sparse_n_high:g}")
     if c.mps.re_laplacian > d.wall_layers + d.dummy_layers:
         raise CaseError(f"[domain] dummy_layers = {d.dummy_layers}: wall + dummy layers must cover "
                         f"re_laplacian = {c.mps.re_laplacian:g} l0 (need >= "

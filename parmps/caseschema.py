@@ -332,14 +332,21 @@ class MPS:
                                doc="n* below this fraction of n0: candidate, checked by |F|")
     surface_asymmetry: float = _f(0.9, lo=0.0, hi=2.0,
                                   doc="candidate is surface when |F| > this times |F|0")
-    surface_fade: str = _f("density", choices=("density", "source"),
-                           doc="free_surface \"ghost\" / \"linear\": what fades out where the "
-                               "support is cut by the surface (n* from surface_n_high down to "
-                               "surface_n_low n0): the source's density term, or the whole "
-                               "source (the divergence too, which a cut support does not "
-                               "measure: a sparse surface particle then takes its pressure "
-                               "from its neighbours and ghosts; projection_candidates.md, "
-                               "thirty-fourth session)")
+    surface_fade: str = _f("density", choices=("density", "sparse"),
+                           doc="free_surface \"ghost\" / \"linear\": what fades out of the PPE "
+                               "source where the surface cuts a particle's support: the density "
+                               "term (from surface_n_high down to surface_n_low n0), or that and "
+                               "the divergence term of particles sparser than a flat surface's "
+                               "top row (from sparse_n_high down to sparse_n_low n0), whose "
+                               "velocity differences span air, not water: a drop a spacing above "
+                               "the surface then falls in instead of being held up "
+                               "(projection_candidates.md, thirty-fourth session)")
+    sparse_n_low: float = _f(0.45, lo=0.0, hi=1.0,
+                             doc="surface_fade = \"sparse\": n* / n0 at and below which the "
+                                 "divergence term is gone")
+    sparse_n_high: float = _f(0.65, lo=0.0, hi=1.0,
+                              doc="surface_fade = \"sparse\": n* / n0 from which the divergence "
+                                  "term is whole (a flat surface's top row: 0.695 at re 2.1 l0)")
     collision_distance: float = _f(0.5, lo=0.0, hi=1.0, unit="l0",
                                    doc="collision guard distance (0 disables)")
     collision_restitution: float = _f(0.2, lo=0.0, hi=1.0, doc="collision restitution")

@@ -462,11 +462,11 @@ class Simulation:
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         gamma = self.gamma_of_kind[loc.kind[:n_own]]
         if self.ghost_surface:      # no density term where the support is cut by the surface
-            fade = self._surface_fade(nd)
-            gamma = gamma * fade
+            gamma = gamma * self._surface_fade(nd)
+            if mp.surface_fade == "sparse":     # nor a divergence measured across air
+                div = div * np.clip((nd / lc.n0 - mp.sparse_n_low)
+                                    / max(mp.sparse_n_high - mp.sparse_n_low, 1e-9), 0.0, 1.0)
         src = self.source(div, nd, lc.n0, gamma, self.rho, dt)
-        if self.ghost_surface and self.case.mps.surface_fade == "source":
-            src = src * fade        # nor a divergence, which a cut support does not measure
         scale = self._row_scale()
         rhs_all = np.where(solved[:n_own] == 1, scale * src, 0.0)
         if self.neumann:

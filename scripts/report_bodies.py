@@ -2,7 +2,8 @@
 
 - ``cases/floating_hull.toml`` releases a hull at rest at its hydrostatic draft after the
   water settled round it; the check is that its apex stays within one spacing of the draft
-  for 2 s.  Tabled: the largest excursion up to 0.5 / 1 / 1.5 / 2 s and the mean over 0.5-2 s
+  for 2 s (``cases/settling_hull.toml``, released three spacings higher: report_settling.py).
+  Tabled: the largest excursion up to 0.5 / 1 / 1.5 / 2 s and the mean over 0.5-2 s
   (in spacings), the force over the weight; plotted against time.
 - ``cases/bowflare.toml`` and ``bowflare_7p5mm.toml``, a ship section with concave corners at
   10 and 7.5 mm: the flare's slam (peak of the 10 ms running mean of Fy after 0.1 s, its
@@ -23,6 +24,7 @@ import os
 
 import numpy as np
 import report_drop
+import report_settling
 import report_tveitnes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -42,7 +44,8 @@ HEEL = "wedge30_heel10_g0"
 FALL = "wedge45_g0_fall"
 FALL_TOL = 0.10                      # velocity lost: run against the added-mass model
 #: the runs this module reads
-NAMES = (FLOAT, *FLARE, HEEL, FALL, *report_drop.NAMES, *report_tveitnes.NAMES)
+NAMES = (FLOAT, *FLARE, HEEL, FALL, *report_drop.NAMES, *report_tveitnes.NAMES,
+         *report_settling.NAMES)
 
 
 def floating(path: str) -> dict:
@@ -176,7 +179,8 @@ def load(runs_dir: str) -> dict:
                      (FALL, fall)):
         if os.path.isfile(p := os.path.join(runs_dir, f"{name}.h5")):
             out[name] = fn(p)
-    return {**out, **report_drop.load(runs_dir), **report_tveitnes.load(runs_dir)}
+    return {**out, **report_drop.load(runs_dir), **report_tveitnes.load(runs_dir),
+            **report_settling.load(runs_dir)}
 
 
 def _flare_lines(bodies: dict) -> list[str]:
@@ -217,7 +221,8 @@ def lines(bodies: dict) -> list[str]:
 
 def section(bodies: dict, out: str, dpi: int = 100) -> list[str]:
     """The bodies section (and bodies.png) of the report."""
-    L = ["## Bodies (issue #17)\n", *lines(bodies), *_flare_lines(bodies),
+    L = ["## Bodies (issue #17)\n", *lines(bodies), *report_settling.section(bodies, out, dpi),
+         *_flare_lines(bodies),
          *_fall_lines(bodies),
          *report_drop.section({n: bodies[n] for n in report_drop.NAMES if n in bodies}, out,
                               dpi),

@@ -44,8 +44,9 @@ CASES: dict[str, float] = {
     "still_water_5s": 5.0, "wedge45_g0_7p5mm": 0.12, "wedge20_g0": 0.07,
     "wedge45_g0_dt04": 0.12, "wedge45_g0_v2": 0.06, "still_water_5s_dt01": 5.0,
     "wedge45_g0_dt01": 0.12,
-    # issue #17: a hull floating at its draft (scripts/report_bodies.py)
-    "floating_hull": 2.0, "bowflare": 0.22, "bowflare_7p5mm": 0.22, "wedge30_heel10_g0": 0.1,
+    # issue #17: a hull floating at its draft and one released above it (report_bodies.py)
+    "floating_hull": 2.0, "settling_hull": 4.0, "bowflare": 0.22, "bowflare_7p5mm": 0.22,
+    "wedge30_heel10_g0": 0.1,
     "wedge45_g0_fall": 0.14, "wedge30_drop_10mm": 0.03, "wedge30_drop": 0.03,
     # Tveitnes et al. (2008), constant-velocity entry to twice the chine height (report_tveitnes)
     "wedge30_tveitnes_10mm": 0.39, "wedge30_tveitnes": 0.39, "wedge30_tveitnes_g0_10mm": 0.39,

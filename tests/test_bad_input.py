@@ -70,6 +70,8 @@ CORPUS = {
     "zero_speed_prescribed": (_edit(_W, _W + "\nvelocity = 0.0"), "velocity = 0 m/s: must be > 0"),
     "damping_without_settle": (_edit("t_end = 0.06", "t_end = 0.06\nsettle_damping = 0.02"),
                                "only used with settle > 0"),
+    "sparse_bounds_inverted": (GOOD + "\n[mps]\nsparse_n_low = 0.7\n",
+                               "sparse_n_low = 0.7: must not exceed sparse_n_high"),
 }
 
 
