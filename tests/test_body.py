@@ -10,7 +10,7 @@ from parmps.body import added_mass_bound, read_velocity_table
 from parmps.config import CaseError, parse_case, replace_case
 from parmps.geometry import BODY, build_particles, heeled_wedge_outline
 from parmps.solver import Simulation
-from tests_helpers import small_wedge_toml
+from tests_helpers import script_module, small_wedge_toml
 
 G = 9.81
 
@@ -254,23 +254,12 @@ def test_free_body_released_at_rest_is_checked_by_its_energy_not_free_fall():
                                                    'arrangement = "uniform"\nvelocity = 0.0'))
 
 
-def _report_settling():
-    """scripts/report_settling.py as a module (scripts are not a package)."""
-    import importlib.util
-    import os
-    path = os.path.join(os.path.dirname(__file__), "..", "scripts", "report_settling.py")
-    spec = importlib.util.spec_from_file_location("report_settling", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_settling_hulls_equilibrium_and_release_level_are_the_wall_sided_closed_forms():
     """The floating hull (V keel of 0.0025 m^2 below its knuckles 0.05 m above the apex, then
     0.1 m wide) in a 0.6 m pool holding 0.1755 m^2 of water: at equilibrium it displaces its
     7.5 kg/m, so 0.6 level = 0.1755 + 0.0075 and the apex is the 0.1 m draft below it; held
     with its apex at 0.23 m, the level solves 0.6 level = 0.1755 + 0.0025 + 0.1 (level - 0.28)."""
-    rs = _report_settling()
+    rs = script_module("report_settling")
     hull = np.array(json.loads(HULL))                # apex at the origin
     level, apex = rs.equilibrium(hull + [0.3, 0.2], 0.1755, 0.6, 0.0075)
     assert level == pytest.approx(0.183 / 0.6, rel=1e-12)

@@ -1,7 +1,5 @@
 """[mps] gradient = "consistent" (parmps.consistent) and the linearised still-water step
 (parmps.linearise, scripts/still_water_modes.py)."""
-import importlib.util
-import os
 
 import numpy as np
 import pytest
@@ -10,10 +8,10 @@ from parmps.consistent import consistent_rows, gradient_consistent, surface_norm
 from parmps.freesurface import gradient_ghost
 from parmps.kernel import KERNEL_TANGENT, dw, lattice_constants
 from parmps.neighbors import neighbor_lists
+from tests_helpers import script_module
 
 L0 = 0.01
 RHO_G = 9810.0
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _half_plane(jitter: float, seed: int = 5, nx: int = 31, ny: int = 12):
@@ -130,14 +128,6 @@ def test_a_top_row_sliding_along_a_flat_surface_keeps_its_normal_and_feels_no_pu
     assert np.all(push["kernel"] < -1e-3 * RHO_G)      # -grad p / rho along the move
 
 
-def _still_water_modes():
-    spec = importlib.util.spec_from_file_location(
-        "still_water_modes", os.path.join(ROOT, "scripts", "still_water_modes.py"))
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_still_water_linearised_step_is_nearly_neutral_with_the_consistent_gradient():
     """Still water, 10 x 8 particles, NLG (Neumann walls, linear ghosts, gamma 0): the
     linearised step has modes growing at about sqrt(g / l0) (28 1/s measured; > 15 1/s),
@@ -147,7 +137,7 @@ def test_still_water_linearised_step_is_nearly_neutral_with_the_consistent_gradi
     1.3 s instead of 0.035 s) with the renormalised normal, and with the layer's (0.77; its
     tilt from the row's own uneven spacing left out, 1.64: the top row bunching along itself
     while the row below rises)."""
-    sw = _still_water_modes()
+    sw = script_module("still_water_modes")
     nlg = sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81, {}), 0.01)[0][0]
     quarter = sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81 / 4, {}), 0.01)[0][0]
     kernel, renormalised, hybrid, layer = (sw.rates(sw.build(0.1, 0.08, 0.01, 5e-4, 9.81, {

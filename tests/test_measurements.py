@@ -7,6 +7,7 @@ import pytest
 
 from parmps import analysis
 from parmps.measurements import ZHAO_DROP, tveitnes_entry
+from tests_helpers import script_module
 
 
 def test_the_drop_test_reading_balances_the_rigs_momentum():
@@ -109,20 +110,11 @@ def test_the_tveitnes_cases_are_the_measured_section(name, velocity):
         float(test.submerged_area(np.array([depth / test.chine_height]))[0]), rel=1e-6)
 
 
-def _report_tveitnes():
-    import importlib.util
-    path = os.path.join(os.path.dirname(__file__), "..", "scripts", "report_tveitnes.py")
-    spec = importlib.util.spec_from_file_location("report_tveitnes", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_the_reports_drag_coefficient_recovers_a_known_one():
     """The report's drag coefficient of a force that is calm-level buoyancy plus Cfm rho c V^2
     L is that Cfm; its range means count only the samples inside the range; the exact force
     before chine wetting is the self-similar coefficient's C rho V^2 z L plus buoyancy."""
-    rep, test = _report_tveitnes(), tveitnes_entry(0.94)
+    rep, test = script_module("report_tveitnes"), tveitnes_entry(0.94)
     zd = np.linspace(0.0, 2.2, 2201)
     buoy = test.section_length * 1000.0 * 9.81 * test.submerged_area(zd)
     assert rep.drag_coefficient(zd, buoy + test.drag(0.7), test) == pytest.approx(0.7)

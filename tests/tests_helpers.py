@@ -14,6 +14,16 @@ ENV = dict(os.environ, OMP_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1",
            OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
 
 
+def script_module(name: str):
+    """scripts/NAME.py as a module (the scripts are not a package)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(
+        name, os.path.join(ROOT, "scripts", f"{name}.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def parmps_command(args: list[str], mpi: int = 0) -> list[str]:
     """``python -m parmps ARGS``, under ``mpirun -n MPI`` if mpi > 0."""
     cmd = [sys.executable, "-m", "parmps"] + list(args)
