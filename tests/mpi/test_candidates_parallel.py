@@ -65,11 +65,20 @@ CONSISTENT = IN_PPE.replace('"ghost"', '"linear"').replace('gradient = "kernel"'
 EXACT = CONSISTENT + "exact_projection = 0.5\n"
 
 
+# the default scheme with the walls as mirrors in the gradient (parmps.mirror: the images come
+# from the rows' neighbours, halo included) and the sparse particles' divergence faded
+MIRRORS = """[mps]
+tank_wall_gradient = "mirror"
+body_gradient = "mirror"
+surface_fade = "sparse"
+"""
+
+
 @pytest.mark.parametrize("mps,reuse", [(MPS, 1), (WALLS, 1), (GHOST, 1), (IN_PPE, 1),
-                                       (CONSISTENT, 1), (EXACT, 1), ("", 4)],
+                                       (CONSISTENT, 1), (EXACT, 1), ("", 4), (MIRRORS, 1)],
                          ids=["shifting+ecs", "neumann+slip", "ghost+kernel_laplacian",
                               "walls_in_ppe+ghost+c1", "consistent+linear", "exact",
-                              "amg_reuse"])
+                              "amg_reuse", "mirrors+sparse"])
 def test_candidates_match_serial(mps, reuse):
     case = parse_case(small_wedge_toml(45.0, t_end=0.02, extra=mps).replace(
         "[output]", "[solver]\nrtol = 1e-12\nmax_it = 2000\n[output]"))
