@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .geometry import BODY, BODY_DUMMY, DUMMY, WALL
+from .geometry import BODY, BODY_DUMMY, DUMMY, FLUID, WALL
 
 TANK, BODY_OWNER = 0, 1
 #: which particle kinds the images replace, by the line's owner (tank, body)
@@ -142,13 +142,12 @@ def _walk(x, p, kind, fluid, line, indptr, indices, a, n, owner, q, replaces, re
 
 
 def mirrored_support(x: np.ndarray, p: np.ndarray, kind: np.ndarray, indptr: np.ndarray,
-                     indices: np.ndarray, mirrors: Mirrors, re: float, n_rows: int,
-                     fluid_kind: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                   np.ndarray]:
+                     indices: np.ndarray, mirrors: Mirrors, re: float, n_rows: int
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(x, p, indptr, indices) extended by the mirrors' images (module docstring): the images
     follow the particles (rows and halo) in x and p, and the rows i < n_rows near a mirror list
     them in place of that wall's solids."""
-    fluid = kind == fluid_kind
+    fluid = kind == FLUID
     line = _lines_of_rows(x, fluid, n_rows, mirrors.a, mirrors.t, mirrors.n, mirrors.lo,
                           mirrors.hi, re)
     ptr = np.zeros(n_rows + 1, np.int64)

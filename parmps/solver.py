@@ -422,7 +422,7 @@ class Simulation:
         solid = loc.kind[:loc.n_own] >= BODY
         if self.case.wedge is None or not solid.any():
             return lift
-        outline = body_outline(self.case, self.body_ref + self.dt * self.body_vel)
+        outline = self._outline_new()
         xs = loc.x[:loc.n_own][solid]
         foot, depth = nearest_on_outline(xs, outline)
         inside = depth > 1e-9 * self.l0          # (on the outline: no direction, no lift)
@@ -464,8 +464,7 @@ class Simulation:
         if self.ghost_surface:      # no density term where the support is cut by the surface
             gamma = gamma * self._surface_fade(nd)
             if mp.surface_fade == "sparse":     # nor a divergence measured across air
-                div = div * np.clip((nd / lc.n0 - mp.sparse_n_low)
-                                    / max(mp.sparse_n_high - mp.sparse_n_low, 1e-9), 0.0, 1.0)
+                div = div * _ramp(nd / lc.n0, mp.sparse_n_low, mp.sparse_n_high)
         src = self.source(div, nd, lc.n0, gamma, self.rho, dt)
         scale = self._row_scale()
         rhs_all = np.where(solved[:n_own] == 1, scale * src, 0.0)
@@ -498,8 +497,7 @@ class Simulation:
         """The density term's weight, 0 below surface_n_low n0 to 1 above surface_n_high n0
         (the ghost surfaces: no density term where the support is cut by the surface)."""
         mp = self.case.mps
-        return np.clip((nd / self.lc.n0 - mp.surface_n_low)
-                       / max(mp.surface_n_high - mp.surface_n_low, 1e-9), 0.0, 1.0)
+        return _ramp(nd / self.lc.n0, mp.surface_n_low, mp.surface_n_high)
 
     def _row_scale(self) -> float:
         """The PPE rows' scale -n0 lam / (2D) (the matrix then holds W sums)."""
@@ -550,6 +548,10 @@ class Simulation:
         P["p"] = p_own
         P["surface"] = surf_own
 
+    def _outline_new(self) -> np.ndarray:
+        """The body's outline at its place after this step (where x* puts its particles)."""
+        return body_outline(self.case, self.body_ref + self.dt * self.body_vel)
+
     def _mirrors(self) -> Mirrors | None:
         """The wall lines the gradient reads as mirrors ([mps] tank_wall_gradient,
         body_gradient; parmps.mirror), the body at x*; None for none."""
@@ -558,8 +560,7 @@ class Simulation:
         if mp.tank_wall_gradient == "mirror":
             out.append(tank_mirrors(self.case.domain.width, re, self.rho * self.g))
         if mp.body_gradient == "mirror" and self.case.wedge is not None:
-            outline = body_outline(self.case, self.body_ref + self.dt * self.body_vel)
-            out.append(outline_mirrors(outline, re, self.q_of_kind[BODY]))
+            out.append(outline_mirrors(self._outline_new(), re, self.q_of_kind[BODY]))
         return sum(out[1:], out[0]) if out else None
 
     def _position(self, loc: Local, solved: np.ndarray) -> None:
@@ -613,7 +614,7 @@ class Simulation:
         P, dec, dt = self.parts, self.decomp, self.dt
         outline = None
         if self.case.wedge is not None:     # the body at its new place, where its walls are
-            outline = body_outline(self.case, self.body_ref + dt * self.body_vel)
+            outline = self._outline_new()
         f_loc = -(self._force_pressure(outline)[:, None] * P["an"]).sum(axis=0)
         fluid_own = P["kind"] == FLUID
         returned = 0
@@ -705,6 +706,11 @@ def _joined(own: dict[str, np.ndarray], halo: dict[str, np.ndarray]) -> dict[str
 
 
 # For each kind code, the kind of wall a dummy takes its pressure from (-1: not a dummy).
+def _ramp(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """0 at and below lo, 1 at and above hi, linear between."""
+    return np.clip((x - lo) / max(hi - lo, 1e-9), 0.0, 1.0)
+
+
 _WALL_OF = np.array([-1, -1, WALL, -1, BODY], np.int64)
 # Kinds whose pressure a Neumann wall extrapolates from the fluid ([mps] wall_pressure).
 _IS_WALL = np.array([k in (WALL, BODY) for k in range(5)])
