@@ -38,6 +38,7 @@ import numpy as np
 from . import operators as op
 from .freesurface import ghost_knots
 from .kernel import dw as _dw
+from .kernel import interp1
 
 #: Rows with det M / tr(M)^2 at or below the corrected gradient's bound (1/4 on the lattice)
 #: are not renormalised.  A pair of particles much closer than l0 weighs c = |W'| / r without
@@ -272,7 +273,7 @@ def _consistent(x, p, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
                                       presence)
             else:
                 nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal, miss)
-            f = -2.0 / m0 * p[i] * np.interp(miss, table[0], table[1])
+            f = -2.0 / m0 * p[i] * interp1(miss, table[0], table[1])
             hx += f * ((0.5 * m0 - mxx) * nx - mxy * ny)    # the ghosts' moment M0 - M_i
             hy += f * (-mxy * nx + (0.5 * m0 - myy) * ny)
         wi, det = renormalised_weight(present, mxx, mxy, myy, full, lo, hi)

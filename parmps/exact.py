@@ -39,6 +39,7 @@ from .consistent import LAYER_BAND, layer_normal, normal_code, renormalised_weig
 from .freesurface import ghost_knots
 from .geometry import FLUID
 from .kernel import dw as _dw
+from .kernel import interp1
 from .kernel import w as _w
 
 
@@ -157,7 +158,7 @@ def _gradient_rows(x, indptr, indices, re, m0, n_rows, kc, full, table, lo, hi, 
                 nx, ny = layer_normal(x, i, indptr, indices, re2, band, sx, sy, re, kc, None)
             else:
                 nx, ny = surface_normal(sx, sy, mxx, mxy, myy, renormal, miss)
-            f = -2.0 / m0 * np.interp(miss, table[0], table[1])
+            f = -2.0 / m0 * interp1(miss, table[0], table[1])
             fx = f * ((0.5 * m0 - mxx) * nx - mxy * ny)
             fy = f * (-mxy * nx + (0.5 * m0 - myy) * ny)
         wi, det = renormalised_weight(present, mxx, mxy, myy, full, lo, hi)

@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from .kernel import dw as _dw
-from .kernel import lattice_offsets, weight, weight_derivative
+from .kernel import interp1, lattice_offsets, weight, weight_derivative
 from .operators import gradient_kernel
 
 #: Where the p = 0 line of a flat free surface lies beyond its last row, in spacings.
@@ -178,7 +178,7 @@ def _add_ghosts(g, x, p, indptr, indices, re, m0, n_rows, kc, full, table):
             continue
         nx = -sx / ss
         ny = -sy / ss
-        inv_d = np.interp((full - pres) / full, table[0], table[1])
+        inv_d = interp1((full - pres) / full, table[0], table[1])
         gxx = 0.5 * m0 - mxx                # the ghosts' second moment M0 - M_i
         gyy = 0.5 * m0 - myy
         ex = -(p[i] - q) * sx - p[i] * inv_d * (gxx * nx - mxy * ny)

@@ -111,3 +111,35 @@ def lattice_constants(l0: float, re_n_over_l0: float = 2.1, re_lap_over_l0: floa
     m0 = float((-weight_derivative(r_n, re_n, kc) * r_n).sum())
     m0_lap = float((-weight_derivative(r_l, re_lap, kc) * r_l).sum())
     return LatticeConstants(l0, re_n, re_lap, n0, n0_lap, lam, f0, m0, m0_lap, dim, kc)
+
+
+@numba.njit(cache=True, inline="always")
+def interp1(x, xp, fp):
+    """np.interp(x, xp, fp) for one float x and increasing knots xp, bit for bit, without the
+    three small arrays numba's np.interp allocates per call (a scalar is made an array, and
+    so are the result and an empty slope table): the compiled loops call it once per row."""
+    n = xp.shape[0]
+    if np.isnan(x):
+        return x
+    if x < xp[0]:
+        return fp[0]
+    if x > xp[n - 1]:
+        return fp[n - 1]
+    lo = 0
+    hi = n - 1                  # xp[lo] <= x <= xp[hi]: the last knot at or below x
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xp[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    j = hi if xp[hi] <= x else lo
+    if j == n - 1 or xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    res = slope * (x - xp[j]) + fp[j]
+    if np.isnan(res):           # numpy's second try from the right-hand knot
+        res = slope * (x - xp[j + 1]) + fp[j + 1]
+        if np.isnan(res) and fp[j] == fp[j + 1]:
+            res = fp[j]
+    return res

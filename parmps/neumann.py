@@ -77,14 +77,15 @@ def extrapolation_rows(x, kind, grow, solved, indptr, indices, re_of, q_of, scal
     """
     n_ppe = 0
     n_ext = 0
+    cap = 0             # these rows' neighbours bound their entries: not the whole list's
     for i in range(n_rows):
         if grow[i] >= 0:
             n_ppe += 1
             if SOURCE_OF[kind[i]] >= 0:
                 n_ext += 1
+                cap += indptr[i + 1] - indptr[i] + 1
     take = np.zeros(n_ppe, np.bool_)
     ip = np.zeros(n_ext + 1, np.int32)
-    cap = indptr[n_rows] + n_ext
     cols = np.empty(cap, np.int32)
     vals = np.empty(cap)
     b = np.zeros(n_ext)
@@ -142,40 +143,6 @@ def extrapolation_rows(x, kind, grow, solved, indptr, indices, re_of, q_of, scal
         e += 1
         ip[e] = pos
     return ip, cols[:pos].copy(), vals[:pos].copy(), b, take
-
-
-@numba.njit(cache=True)
-def replace_rows(ip, cols, vals, ip2, cols2, vals2, take):
-    """The CSR whose row r is row r of (ip, cols, vals), or where take[r] the next row of
-    (ip2, cols2, vals2)."""
-    n = ip.shape[0] - 1
-    size = 0
-    e = 0
-    for r in range(n):
-        if take[r]:
-            size += ip2[e + 1] - ip2[e]
-            e += 1
-        else:
-            size += ip[r + 1] - ip[r]
-    out_ip = np.zeros(n + 1, np.int32)
-    out_c = np.empty(size, np.int32)
-    out_v = np.empty(size)
-    pos = 0
-    e = 0
-    for r in range(n):
-        if take[r]:
-            lo, hi = ip2[e], ip2[e + 1]
-            out_c[pos:pos + hi - lo] = cols2[lo:hi]
-            out_v[pos:pos + hi - lo] = vals2[lo:hi]
-            e += 1
-        else:
-            lo, hi = ip[r], ip[r + 1]
-            out_c[pos:pos + hi - lo] = cols[lo:hi]
-            out_v[pos:pos + hi - lo] = vals[lo:hi]
-        pos += hi - lo
-        out_ip[r + 1] = pos
-    return out_ip, out_c, out_v
-
 
 
 @numba.njit(cache=True, inline="always")

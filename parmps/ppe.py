@@ -256,16 +256,18 @@ class PressureSolver:
             self._set_product(n_local, indptr, cols, vals, product)
             self.ev_assemble.end()
             return
+        # the preconditioner's rows first: on several ranks _aij splits the rows in place
+        short = weak_dropped(indptr, cols, vals, first_row, self.drop) if self.drop > 0 else None
         self.A, self._csr = self._aij(n_local, (indptr, cols, vals), first_row)
-        if self.drop > 0.0:
-            self.P, self._pcsr = self._aij(
-                n_local, weak_dropped(indptr, cols, vals, first_row, self.drop), first_row)
+        if short is not None:
+            self.P, self._pcsr = self._aij(n_local, short, first_row)
         self.ev_assemble.end()
 
     def _aij(self, n_local: int, csr: tuple, first_row: int):
         """(matrix, the arrays it holds in place) from a rank's CSR rows with global columns.
         PETSc takes the arrays in place (far cheaper than setting values row by row); on
-        several ranks as the owned-column block plus the rest."""
+        several ranks as the owned-column block plus the rest, split in place (``csr`` is
+        consumed: its arrays hold the owned block after)."""
         PETSc = self.PETSc
         csr = tuple(np.ascontiguousarray(a, dtype=t) for a, t in
                     zip(csr, (PETSc.IntType, PETSc.IntType, PETSc.ScalarType)))

@@ -11,6 +11,7 @@ import numba
 import numpy as np
 
 from .kernel import dw as _dw
+from .kernel import interp1
 from .kernel import w as _w
 
 
@@ -29,7 +30,8 @@ def screening_diagonal(rho: float, alpha: float, dt: float, n0_lap: float, lam: 
 @numba.njit(cache=True)
 def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, diag_surface,
              kernel=False, ghost_full=0.0, ghost_kappa=1.0, kc=0.0, ghost_table=None,
-             presence=None, with_div=True):
+             presence=None, with_div=True, take=None, ext_ip=None, ext_cols=None,
+             ext_vals=None):
     """CSR of the negated PPE operator for the owned PPE particles, global column numbers, and
     <div u>_i at the same radius for the solved rows (0 elsewhere), from the same pairs.
 
@@ -70,27 +72,63 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
 
     ``with_div`` False leaves the divergence out (zeros; a division and four products a pair):
     only [mps] divergence = "laplacian" reads it.
+
+    ``take`` (one flag per row, None: none) with the CSR ``ext_ip, ext_cols, ext_vals`` (one
+    row per flagged row, in order; ``neumann.extrapolation_rows``): the flagged rows are those
+    rows instead (their divergence is still formed).  The arrays are allocated at their exact
+    size from a counting pass over the same pairs (``_is_column``), so the step holds neither an
+    oversized buffer nor a second copy of the matrix (the step's memory peak at 2.5 mm).
     """
-    n_loc = 0
-    for i in range(n_rows):
-        if grow[i] >= 0:
-            n_loc += 1
-    ip = np.zeros(n_loc + 1, np.int32)
-    cap = indptr[n_rows] + n_loc
-    cols = np.empty(cap, np.int32)
-    vals = np.empty(cap)
-    div = np.zeros(n_rows)
     re2 = re * re
+    n_loc = 0
+    size = 0
+    e = 0
+    for i in range(n_rows):         # the exact size: the rows' entries, counted
+        if grow[i] < 0:
+            continue
+        given = False
+        if take is not None:            # (a None test alone: numba drops the branch)
+            if take[n_loc]:
+                given = True
+                size += ext_ip[e + 1] - ext_ip[e]
+                e += 1
+        if not given:
+            size += 1
+            if solved[i] == 1:
+                xi, yi = x[i, 0], x[i, 1]
+                for k in range(indptr[i], indptr[i + 1]):
+                    j = indices[k]
+                    dx = x[j, 0] - xi
+                    dy = x[j, 1] - yi
+                    if _is_column(dx * dx + dy * dy, re2, solved[j], grow[j]):
+                        size += 1
+        n_loc += 1
+    ip = np.zeros(n_loc + 1, np.int32)
+    cols = np.empty(size, np.int32)
+    vals = np.empty(size)
+    div = np.zeros(n_rows)
     r = 0
+    e = 0
     pos = 0
     for i in range(n_rows):
         if grow[i] < 0:
             continue
         start = pos
-        cols[pos] = grow[i]
-        pos += 1
+        emit = True
+        if take is not None:
+            if take[r]:                 # this row is the given one
+                emit = False
+                lo, hi = ext_ip[e], ext_ip[e + 1]
+                cols[pos:pos + hi - lo] = ext_cols[lo:hi]
+                vals[pos:pos + hi - lo] = ext_vals[lo:hi]
+                pos += hi - lo
+                e += 1
+        if emit:
+            cols[pos] = grow[i]
+            pos += 1
         if not solved[i] or solved[i] >= 2:
-            vals[start] = diag_surface
+            if emit:
+                vals[start] = diag_surface
         else:
             diag = diag_extra
             sd = 0.0
@@ -127,23 +165,31 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                 if grow[j] < 0:
                     continue
                 diag += w
-                if solved[j]:
+                if emit and solved[j]:      # (_is_column: the counting pass's test)
                     cols[pos] = grow[j]
                     vals[pos] = -w
                     pos += 1
             if ghost_full > 0.0 and present < ghost_full:
                 miss = ghost_full - present
                 if ghost_table is not None:
-                    inv_d = np.interp(miss / ghost_full, ghost_table[0], ghost_table[1])
+                    inv_d = interp1(miss / ghost_full, ghost_table[0], ghost_table[1])
                     diag += max(np.hypot(sx, sy) * inv_d, miss)
                 else:
                     diag += ghost_kappa * miss
-            vals[start] = diag
             div[i] = 2.0 / n0 * sd
-            sort_row(cols, vals, start, pos)
+            if emit:
+                vals[start] = diag
+                sort_row(cols, vals, start, pos)
         r += 1
         ip[r] = pos
-    return ip, cols[:pos].copy(), vals[:pos].copy(), div
+    return ip, cols, vals, div
+
+
+@numba.njit(cache=True, inline="always")
+def _is_column(r2, re2, solved_j, grow_j):
+    """Whether neighbour j at squared distance r2 is a column of a solved row of ``ppe_rows``:
+    within re, in the PPE, not at a known p = 0 and not a solid in the air."""
+    return r2 < re2 and solved_j != 3 and grow_j >= 0 and solved_j != 0
 
 
 @numba.njit(cache=True)
@@ -166,17 +212,20 @@ def sort_row(cols, vals, start, stop):
 def split_rows(indptr, cols, vals, lo, hi):
     """Split CSR rows with global columns into the block of owned columns [lo, hi) (columns
     renumbered from 0) and the rest (global columns): PETSc's MPIAIJ "split arrays", which it
-    takes without copying.  Column order within each part is kept."""
+    takes without copying.  Column order within each part is kept.
+
+    In place: the owned block is compacted to the front of ``cols`` and ``vals`` (its entry k
+    never lies behind entry k of the input) and returned as views of them, so that the input is
+    consumed rather than copied (a second copy of the matrix was the step's memory peak on
+    several ranks); only the rest, the halo's columns, is new.  The input is not usable
+    after."""
     n = indptr.shape[0] - 1
-    nd = 0
+    no = 0
     for k in range(indptr[n]):
-        if lo <= cols[k] < hi:
-            nd += 1
-    no = indptr[n] - nd
+        if not lo <= cols[k] < hi:
+            no += 1
     dp = np.zeros(n + 1, np.int32)
     op_ = np.zeros(n + 1, np.int32)
-    dc = np.empty(nd, np.int32)
-    dv = np.empty(nd)
     oc = np.empty(no, np.int32)
     ov = np.empty(no)
     a = 0
@@ -185,8 +234,8 @@ def split_rows(indptr, cols, vals, lo, hi):
         for k in range(indptr[i], indptr[i + 1]):
             c = cols[k]
             if lo <= c < hi:
-                dc[a] = c - lo
-                dv[a] = vals[k]
+                cols[a] = c - lo
+                vals[a] = vals[k]
                 a += 1
             else:
                 oc[b] = c
@@ -194,7 +243,7 @@ def split_rows(indptr, cols, vals, lo, hi):
                 b += 1
         dp[i + 1] = a
         op_[i + 1] = b
-    return dp, dc, dv, op_, oc, ov
+    return dp, cols[:a], vals[:a], op_, oc, ov
 
 
 @numba.njit(cache=True)
@@ -224,10 +273,9 @@ def weak_dropped(indptr, cols, vals, first_row, theta):
     more Krylov iterations but none of the accuracy (the residual is the full matrix's)."""
     n = indptr.shape[0] - 1
     ptr = np.zeros(n + 1, np.int32)
-    # one pass, each row read twice while it is in cache; the output is cut to size after
-    out_c = np.empty(indptr[n], np.int32)
-    out_v = np.empty(indptr[n])
-    a = 0
+    cuts = np.empty(n)
+    # a counting pass first, so that the output (a fifth of the matrix) is allocated at its
+    # size: a buffer as large as the matrix beside it was the step's memory peak
     for i in range(n):
         me = first_row + i
         big = 0.0
@@ -235,6 +283,18 @@ def weak_dropped(indptr, cols, vals, first_row, theta):
             if cols[k] != me and abs(vals[k]) > big:
                 big = abs(vals[k])
         cut = theta * big
+        cuts[i] = cut
+        kept = 0
+        for k in range(indptr[i], indptr[i + 1]):
+            if cols[k] == me or not abs(vals[k]) < cut:
+                kept += 1
+        ptr[i + 1] = ptr[i] + kept
+    out_c = np.empty(ptr[n], np.int32)
+    out_v = np.empty(ptr[n])
+    a = 0
+    for i in range(n):
+        me = first_row + i
+        cut = cuts[i]
         lump = 0.0
         d = -1
         for k in range(indptr[i], indptr[i + 1]):
@@ -248,5 +308,4 @@ def weak_dropped(indptr, cols, vals, first_row, theta):
             a += 1
         if d >= 0:
             out_v[d] += lump
-        ptr[i + 1] = a
-    return ptr, out_c[:a].copy(), out_v[:a].copy()
+    return ptr, out_c, out_v

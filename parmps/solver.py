@@ -455,10 +455,19 @@ class Simulation:
             u_div = self._with_halo(u=op.slip_velocity(loc.x, loc.u, loc.kind, FLUID, loc.indptr,
                                                        loc.indices, lc.re_lap, n_own,
                                                        lc.kc))["u"]
+        ext = (None,) * 4
+        if self.neumann:            # the walls' and dummies' rows: the extrapolation
+            loc.air = solved == nm.AIR
+            ip2, cols2, vals2, b, take = nm.extrapolation_rows(
+                loc.x, loc.kind, loc.grow, solved, loc.indptr, loc.indices, self.re_of_kind,
+                self.q_of_kind, n_lap, n_own, lc.kc, loc.presence)
+            ext = (take, ip2, cols2, vals2)
         ip, cols, vals, div = pr.ppe_rows(loc.x, u_div, loc.grow, solved, loc.indptr,
                                           loc.indices, lc.re_lap, n_lap, n_own, diag_extra,
                                           lc.n0_lap, kernel_lap, *self.ghost, lc.kc,
-                                          self.ghost_table, loc.presence, self.fused_div)
+                                          self.ghost_table, loc.presence, self.fused_div,
+                                          *ext)
+        del ext
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         gamma = self.gamma_of_kind[loc.kind[:n_own]]
         if self.ghost_surface:      # no density term where the support is cut by the surface
@@ -469,13 +478,8 @@ class Simulation:
         scale = self._row_scale()
         rhs_all = np.where(solved[:n_own] == 1, scale * src, 0.0)
         if self.neumann:
-            loc.air = solved == nm.AIR
-            ip2, cols2, vals2, b, take = nm.extrapolation_rows(
-                loc.x, loc.kind, loc.grow, solved, loc.indptr, loc.indices, self.re_of_kind,
-                self.q_of_kind, n_lap, n_own, lc.kc, loc.presence)
-            ip, cols, vals = nm.replace_rows(ip, cols, vals, ip2, cols2, vals2, take)
-            ext = loc.is_ppe & (nm.SOURCE_OF[loc.kind[:n_own]] >= 0)
-            rhs_all[ext] = b
+            del ip2, cols2, vals2, take
+            rhs_all[loc.is_ppe & (nm.SOURCE_OF[loc.kind[:n_own]] >= 0)] = b
         product = None
         if self.exact_w > 0:
             vals = vals * np.repeat(np.where(solved[:n_own] == 1, 1.0 - self.exact_w, 1.0),
