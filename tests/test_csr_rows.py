@@ -64,13 +64,18 @@ def test_given_rows_replace_the_flagged_rows_exactly():
         assert len(parts[1]) == len(parts[2]) == parts[0][-1]
 
 
-def test_split_in_place_puts_every_entry_back():
+def _matrix():
+    """The PPE rows (indptr, cols, vals) of ``_cloud`` at rest."""
     x, grow, solved, _ = _cloud()
     c = lattice_constants(L0)
     n = len(x)
     ip, ind = neighbor_lists(x, n, c.re_lap + L0, L0)
-    rows, cols, vals, _ = pr.ppe_rows(x, np.zeros_like(x), grow, solved, ip, ind, c.re_lap,
-                                      c.n0_lap, n, 0.0, 1.0)
+    return pr.ppe_rows(x, np.zeros_like(x), grow, solved, ip, ind, c.re_lap, c.n0_lap, n, 0.0,
+                       1.0)[:3]
+
+
+def test_split_in_place_puts_every_entry_back():
+    rows, cols, vals = _matrix()
     n_rows = len(rows) - 1
     lo, hi = n_rows // 3, 2 * n_rows // 3       # a middle strip's owned columns
     want = _rows(rows, cols, vals)
@@ -86,12 +91,7 @@ def test_split_in_place_puts_every_entry_back():
 
 
 def test_weak_dropped_arrays_are_exact_and_keep_the_row_sums():
-    x, grow, solved, _ = _cloud()
-    c = lattice_constants(L0)
-    n = len(x)
-    ip, ind = neighbor_lists(x, n, c.re_lap + L0, L0)
-    rows, cols, vals, _ = pr.ppe_rows(x, np.zeros_like(x), grow, solved, ip, ind, c.re_lap,
-                                      c.n0_lap, n, 0.0, 1.0)
+    rows, cols, vals = _matrix()
     rp, rc, rv = pr.weak_dropped(rows, cols, vals, 0, 0.35)
     assert len(rc) == len(rv) == rp[-1] < 0.5 * len(cols)
     sums = np.add.reduceat(vals, rows[:-1])
