@@ -188,8 +188,10 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
 @numba.njit(cache=True, inline="always")
 def _is_column(r2, re2, solved_j, grow_j):
     """Whether neighbour j at squared distance r2 is a column of a solved row of ``ppe_rows``:
-    within re, in the PPE, not at a known p = 0 and not a solid in the air."""
-    return r2 < re2 and solved_j != 3 and grow_j >= 0 and solved_j != 0
+    within re, in the PPE, not at a known p = 0 and not a solid in the air.  Written as the
+    negation of the row loop's skip test, so that a NaN distance is counted as it is written
+    (the arrays are sized by this count)."""
+    return not (r2 >= re2 or solved_j == 3) and grow_j >= 0 and solved_j != 0
 
 
 @numba.njit(cache=True)

@@ -117,3 +117,16 @@ def test_interp1_is_np_interp_bit_for_bit(knots):
     out, ref = _both(xs, xp, fp)
     np.testing.assert_array_equal(out, ref)
     np.testing.assert_array_equal(out, np.interp(xs, xp, fp))
+
+
+def test_a_nan_position_is_counted_as_it_is_written():
+    """A blown-up particle (NaN position) must not make the rows longer than their count: the
+    arrays are sized by the counting pass, with no check on the writes."""
+    x, grow, solved, _ = _cloud()
+    c = lattice_constants(L0)
+    n = len(x)
+    ip, ind = neighbor_lists(x, n, c.re_lap + L0, L0)
+    x[n // 2] = np.nan
+    rows, cols, vals, _ = pr.ppe_rows(x, np.zeros_like(x), grow, solved, ip, ind, c.re_lap,
+                                      c.n0_lap, n, 0.0, 1.0)
+    assert len(cols) == len(vals) == rows[-1]
