@@ -94,7 +94,7 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
                 e += 1
         if not given:
             size += 1
-            if solved[i] == 1:
+            if not _placeholder(solved[i]):
                 xi, yi = x[i, 0], x[i, 1]
                 for k in range(indptr[i], indptr[i + 1]):
                     j = indices[k]
@@ -126,7 +126,7 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
         if emit:
             cols[pos] = grow[i]
             pos += 1
-        if not solved[i] or solved[i] >= 2:
+        if _placeholder(solved[i]):
             if emit:
                 vals[start] = diag_surface
         else:
@@ -183,6 +183,13 @@ def ppe_rows(x, u, grow, solved, indptr, indices, re, n0, n_rows, diag_extra, di
         r += 1
         ip[r] = pos
     return ip, cols, vals, div
+
+
+@numba.njit(cache=True, inline="always")
+def _placeholder(solved_i):
+    """Whether row i of ``ppe_rows`` is its diagonal alone (a known p = 0, a row that is not a
+    Laplacian, or a solid in the air): the counting pass and the row loop read this one test."""
+    return not solved_i or solved_i >= 2
 
 
 @numba.njit(cache=True, inline="always")

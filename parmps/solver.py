@@ -455,19 +455,18 @@ class Simulation:
             u_div = self._with_halo(u=op.slip_velocity(loc.x, loc.u, loc.kind, FLUID, loc.indptr,
                                                        loc.indices, lc.re_lap, n_own,
                                                        lc.kc))["u"]
-        ext = (None,) * 4
+        given = (None,) * 4         # rows ppe_rows takes as given: (take, indptr, cols, vals)
         if self.neumann:            # the walls' and dummies' rows: the extrapolation
             loc.air = solved == nm.AIR
             ip2, cols2, vals2, b, take = nm.extrapolation_rows(
                 loc.x, loc.kind, loc.grow, solved, loc.indptr, loc.indices, self.re_of_kind,
                 self.q_of_kind, n_lap, n_own, lc.kc, loc.presence)
-            ext = (take, ip2, cols2, vals2)
+            given = (take, ip2, cols2, vals2)
         ip, cols, vals, div = pr.ppe_rows(loc.x, u_div, loc.grow, solved, loc.indptr,
                                           loc.indices, lc.re_lap, n_lap, n_own, diag_extra,
                                           lc.n0_lap, kernel_lap, *self.ghost, lc.kc,
                                           self.ghost_table, loc.presence, self.fused_div,
-                                          *ext)
-        del ext
+                                          *given)
         div = self.divergence(loc.x, u_div, loc.sp, loc.si, lc, n_own, div)
         gamma = self.gamma_of_kind[loc.kind[:n_own]]
         if self.ghost_surface:      # no density term where the support is cut by the surface
@@ -478,7 +477,6 @@ class Simulation:
         scale = self._row_scale()
         rhs_all = np.where(solved[:n_own] == 1, scale * src, 0.0)
         if self.neumann:
-            del ip2, cols2, vals2, take
             rhs_all[loc.is_ppe & (nm.SOURCE_OF[loc.kind[:n_own]] >= 0)] = b
         product = None
         if self.exact_w > 0:
@@ -709,12 +707,12 @@ def _joined(own: dict[str, np.ndarray], halo: dict[str, np.ndarray]) -> dict[str
     return {k: np.concatenate([v, halo[k]]) for k, v in own.items()}
 
 
-# For each kind code, the kind of wall a dummy takes its pressure from (-1: not a dummy).
 def _ramp(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
     """0 at and below lo, 1 at and above hi, linear between."""
     return np.clip((x - lo) / max(hi - lo, 1e-9), 0.0, 1.0)
 
 
+# For each kind code, the kind of wall a dummy takes its pressure from (-1: not a dummy).
 _WALL_OF = np.array([-1, -1, WALL, -1, BODY], np.int64)
 # Kinds whose pressure a Neumann wall extrapolates from the fluid ([mps] wall_pressure).
 _IS_WALL = np.array([k in (WALL, BODY) for k in range(5)])
