@@ -400,6 +400,9 @@ def mps_scheme(scheme: str, **given: Any) -> MPS:
 @dataclass(frozen=True)
 class Solver:
     rtol: float = _f(1.0e-8, lo=0.0, lo_open=True, hi=0.1, doc="KSP relative tolerance")
+    position_rtol: float = _f(1.0e-6, lo=0.0, lo_open=True, hi=0.1,
+                              doc="KSP relative tolerance of the position correction's solve "
+                                  "([mps] position_correction; from the last step's potential)")
     max_it: int = _f(500, lo=1, hi=100000, doc="KSP iteration limit")
     amg_reuse: int = _f(1, lo=1, hi=1000,
                         doc="steps a preconditioner (BoomerAMG hierarchy) is reused for, rows "

@@ -21,6 +21,7 @@ from .errors import CaseError
 from .geometry import KIND_NAMES
 from .output import require_space
 from .results import CHECKPOINT_FIELDS as FIELDS
+from .results import OPTIONAL_CHECKPOINT_FIELDS as OPTIONAL
 from .results import one_line
 
 
@@ -38,10 +39,11 @@ def write_checkpoint(path: str, parts: dict[str, np.ndarray], step: int, t: floa
     the [mps] table as resolved (``config.stored_case``)."""
     acc = np.zeros(2) if body_acc is None else np.asarray(body_acc, float)
     tmp = path + ".tmp"
-    require_space(path, sum(np.asarray(parts[k]).nbytes for k in FIELDS))
+    keys = FIELDS + tuple(k for k in OPTIONAL if k in parts)
+    require_space(path, sum(np.asarray(parts[k]).nbytes for k in keys))
     try:
         with h5py.File(tmp, "w") as f:
-            for k in FIELDS:
+            for k in keys:
                 f.create_dataset(k, data=parts[k], fletcher32=True, chunks=True)
             f.attrs.update({"step": step, "time": t, "body_ref": body_ref,
                             "body_vel": body_vel, "body_acc": acc, "case_toml": case_text,
@@ -66,7 +68,8 @@ def read_checkpoint(path: str) -> dict:
             if missing or "step" not in f.attrs:
                 raise CaseError(f"--restart {path}: not a parmps checkpoint "
                                 f"(missing {', '.join(missing) or 'step'})")
-            state = {"parts": {k: f[k][()] for k in FIELDS},
+            keys = FIELDS + tuple(k for k in OPTIONAL if k in f)
+            state = {"parts": {k: f[k][()] for k in keys},
                      "step": int(f.attrs["step"]), "time": float(f.attrs["time"]),
                      "body_ref": np.array(f.attrs["body_ref"], float),
                      "body_vel": np.array(f.attrs["body_vel"], float),
@@ -113,10 +116,10 @@ def _state_problem(state: dict) -> str:
     """What is wrong with a loaded state, "" if nothing."""
     P = state["parts"]
     n = len(P["gid"])
-    for k in FIELDS:
+    for k in P:
         if len(P[k]) != n:
             return f"{k} has {len(P[k])} entries, gid {n}"
-    for k in ("x", "u", "p", "an"):
+    for k in ("x", "u", "p", "an", *(k for k in OPTIONAL if k in P)):
         if not np.isfinite(P[k]).all():
             return f"non-finite values in {k}"
     acc = state.get("body_acc")

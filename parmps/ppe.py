@@ -171,6 +171,7 @@ class SolveError(RuntimeError):
 @dataclass
 class SolveStats:
     iterations: int = 0
+    position_iterations: int = 0  # the second solve's (``solve_again``), if there was one
     reason: int = 0
     setup_s: float = 0.0
     solve_s: float = 0.0
@@ -386,11 +387,15 @@ class PressureSolver:
         self._done(st, reuse, scatter)
         return p, st
 
-    def solve_again(self, rhs: np.ndarray, guess: np.ndarray) -> tuple[np.ndarray, int]:
+    def solve_again(self, rhs: np.ndarray, guess: np.ndarray,
+                    rtol: float | None = None) -> tuple[np.ndarray, int]:
         """A second right-hand side with the operator and preconditioner of the last
-        ``solve(keep=True)``, then that solve's clean-up; returns (solution, iterations)."""
+        ``solve(keep=True)`` (to relative tolerance ``rtol``, default the first solve's), then
+        that solve's clean-up; returns (solution, iterations)."""
         st, reuse, scatter = self._pending
         self._pending = None
+        if rtol is not None:
+            self.ksp.setTolerances(rtol=rtol, atol=self.atol, max_it=self.max_it)
         b = self.A.createVecRight()
         b.array[:] = rhs
         x = self.A.createVecRight()
@@ -401,6 +406,7 @@ class PressureSolver:
         self.ev_solve.end()
         st.solve_s += time.perf_counter() - t0
         its, reason = self.ksp.getIterationNumber(), int(self.ksp.getConvergedReason())
+        st.position_iterations = its
         q = x.array.copy()
         b.destroy()
         x.destroy()

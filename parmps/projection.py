@@ -240,9 +240,12 @@ class ProjectionPhases:
         src = position.density_source(nd, lc.n0, fade, self.position_f, self.rho, dt,
                                       self.compression_only)
         rhs = np.where(solved[:n_own] == 1, self._row_scale() * src, 0.0)
-        phi_rows, _ = self.ppe.solve_again(rhs[loc.is_ppe], np.zeros(loc.n_rows))
+        # the last step's potential is the initial guess: the crowding sits where it sat
+        phi_rows, _ = self.ppe.solve_again(rhs[loc.is_ppe], P["phi"][loc.is_ppe],
+                                           self.case.solver.position_rtol)
         phi_own = np.zeros(n_own)
         phi_own[loc.is_ppe] = phi_rows
+        P["phi"] = phi_own
         phi = self._with_halo(p=phi_own)["p"]
         sp, si = loc.sp, loc.si
         if self.neumann:

@@ -85,6 +85,9 @@ def polyvertex_name(f, n: int) -> str:
 
 # ---- checkpoint file: full particle state, sorted by gid ----
 CHECKPOINT_FIELDS = ("gid", "kind", "x", "u", "p", "an", "surface")
+#: Fields a checkpoint carries when the run has them: the position correction's potential
+#: (the next correction's initial guess; a checkpoint without it restarts from phi = 0).
+OPTIONAL_CHECKPOINT_FIELDS = ("phi",)
 
 #: Root attributes every parmps output has.
 REQUIRED_ATTRS = ("parmps_version", "case_toml")

@@ -106,7 +106,7 @@ def run_case(case: Case, comm, output: str, log: Log, restart: dict | None = Non
     wall0 = time.perf_counter()
     step0 = sim.step_no
     totals = dict.fromkeys(PHASES, 0.0)
-    its_total = 0
+    its_total = its_position = 0
     code, status = EXIT_OK, "completed"
     sig = _Signals()
     try:
@@ -122,6 +122,7 @@ def run_case(case: Case, comm, output: str, log: Log, restart: dict | None = Non
         while sim.step_no < n_steps and code == EXIT_OK:
             info = sim.step()
             its_total += info.iterations
+            its_position += info.ppe.position_iterations
             if sim.spilled > spilled:
                 log(f"step {info.step}, t = {sim.t:.5f} s: {sim.spilled - spilled} fluid "
                     f"particle(s) flew over the tank's walls and left the run "
@@ -175,7 +176,9 @@ def run_case(case: Case, comm, output: str, log: Log, restart: dict | None = Non
         log.error(f"output {output}: {w.failure} while closing it")
     per = {k: v / steps_done for k, v in totals.items()}
     log(f"parmps: {status}: {sim.step_no - step0} steps in {format_hms(wall)} "
-        f"({wall / steps_done:.3f} s/step), mean KSP iterations {its_total / steps_done:.1f}, "
+        f"({wall / steps_done:.3f} s/step), mean KSP iterations {its_total / steps_done:.1f}"
+        + (f" (+ {its_position / steps_done:.1f} for the position correction)"
+           if its_position else "") + ", "
         f"rebalances {sim.decomp.rebalances}"
         + (f", F/(rho V^3 t) = {coef:.3f}" if coef is not None else ""), level=0)
     if sim.returned:
@@ -256,7 +259,7 @@ def _snapshot(sim: Simulation, w: _Writer, replace: bool = True) -> None:
 
 
 def _checkpoint(sim: Simulation, path: str, w: _Writer) -> None:
-    parts = sim.gather()
+    parts = sim.gather(state=True)
     if w.out is not None:
         w.call(w.out.flush)          # the output holds at least what the checkpoint does
         w.call(write_checkpoint, path, parts, sim.step_no, sim.t, sim.body_ref, sim.body_vel,

@@ -37,6 +37,7 @@ from .mirror import image_guard, reflect_into_fluid, tank_mirrors
 from .neighbors import cell_order, neighbor_lists_laplacian, subset_lists
 from .ppe import PressureSolver, log_event
 from .projection import Local, ProjectionPhases
+from .results import OPTIONAL_CHECKPOINT_FIELDS
 from .schemes import DIVERGENCES, GRADIENTS, SOURCES
 from .sensors import gauge_points, partial_sums, readings
 from .shifting import DIFFUSION, MAX_SHIFT, concentration_norm, neighbourhood_velocity, shift
@@ -178,6 +179,10 @@ class Simulation(ProjectionPhases):
         if self.ppe.reuse > 1:   # the PPE row each particle had when the reused
             # preconditioner was built (a field only then: it migrates with the particles)
             self.parts["ppe_ref"] = np.full(len(self.parts["gid"]), -1, np.int64)
+        if self.position_f > 0 and "phi" not in self.parts:
+            # the last position correction's potential, the next one's initial guess (a
+            # field only then: it migrates with the particles, a checkpoint carries it)
+            self.parts["phi"] = np.zeros(len(self.parts["gid"]))
         self.ppe.invalidate()
 
     def settle(self, duration: float, damping: float = 0.0) -> int:
@@ -468,10 +473,14 @@ class Simulation(ProjectionPhases):
         if out_tot:
             raise BlowUp(f"{out_tot} fluid particle(s) left the tank")
 
-    def gather(self) -> dict[str, np.ndarray] | None:
+    def gather(self, state: bool = False) -> dict[str, np.ndarray] | None:
+        """The particles on rank 0 (``decomp.gather``): a snapshot's fields, or with ``state``
+        also what a checkpoint carries besides them (``results.OPTIONAL_CHECKPOINT_FIELDS``)."""
         P = self.parts
-        return self.decomp.gather({k: P[k] for k in ("gid", "kind", "x", "u", "p", "surface",
-                                                     "an")})
+        keys = ["gid", "kind", "x", "u", "p", "surface", "an"]
+        if state:
+            keys += [k for k in OPTIONAL_CHECKPOINT_FIELDS if k in P]
+        return self.decomp.gather({k: P[k] for k in keys})
 
     def destroy(self) -> None:
         self.ppe.destroy()

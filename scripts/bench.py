@@ -55,13 +55,14 @@ def worker(case_path: str, steps: int, warmup: int, out_json: str, spacing: floa
     for _ in range(warmup):
         sim.step()
     totals = dict.fromkeys(PHASES, 0.0)
-    its = 0
+    its = its_position = 0
     traffic0 = dict(sim.decomp.traffic)
     comm.Barrier()
     t0 = time.perf_counter()
     for _ in range(steps):
         info = sim.step()
         its += info.iterations
+        its_position += info.ppe.position_iterations
         for k, v in info.phases.items():
             totals[k] += v
     comm.Barrier()
@@ -85,6 +86,7 @@ def worker(case_path: str, steps: int, warmup: int, out_json: str, spacing: floa
                "step_s": wall, "ppe_s": ppe, "ratio": wall / ppe if ppe else float("nan"),
                "phases_s": per, "phases_min_s": per_min, "owned_per_rank": owned,
                "ksp_iterations": its / steps,
+               "position_ksp_iterations": its_position / steps,
                "peak_rss_mib": rss_all, "kib_per_particle": rss_all * 1024 / counts["particles"],
                "halo_particles": halo, "traffic_per_step": traffic,
                "us_per_particle_step": wall / counts["particles"] * 1e6,
@@ -157,7 +159,10 @@ def main() -> int:
                   + (f", {setting}" if setting else "") + f") at {r['spacing'] * 1e3:g} mm, "
                   f"{r['particles']} particles, ranks {n}: step {r['step_s']:.3f} s, AMG setup "
                   f"+ KSP solve {r['ppe_s']:.3f} s, ratio {r['ratio']:.2f}, KSP its "
-                  f"{r['ksp_iterations']:.1f}, peak RSS {r['peak_rss_mib']:.0f} MiB "
+                  f"{r['ksp_iterations']:.1f}"
+                  + (f" (+ {r['position_ksp_iterations']:.1f} position correction)"
+                     if r.get("position_ksp_iterations") else "")
+                  + f", peak RSS {r['peak_rss_mib']:.0f} MiB "
                   f"({r['kib_per_particle']:.2f} KiB/particle), halo {r['halo_particles']}, "
                   f"projected to t_end {r['projected_run_s'] / 60:.1f} min"
                   + (f", speedup {r['speedup']:.2f}" if r["speedup"] else ""), flush=True)

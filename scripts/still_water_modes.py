@@ -43,7 +43,8 @@ def build(width: float, depth: float, spacing: float, dt: float, gravity: float,
     case = dataclasses.replace(case, water=(Water(x=[0.0, width], y=[0.0, depth]),))
     case = replace_case(case, domain={"width": width, "spacing": spacing},
                         fluid={"gravity": gravity}, mps={**NLG, **mps},
-                        time={"dt": dt, "t_end": 10.0}, solver={"rtol": 1e-13, "max_it": 2000})
+                        time={"dt": dt, "t_end": 10.0},
+                        solver={"rtol": 1e-13, "position_rtol": 1e-13, "max_it": 2000})
     check_geometry(case)
     return case
 

@@ -151,7 +151,9 @@ def test_mirrored_heel_gives_mirrored_force(comm_self):
     equal, step by step within the KSP tolerance (rtol 1e-12) over the first 30 steps."""
     runs = []
     for heel in (10.0, -10.0):
-        c = replace_case(_wedge(f"heel_deg = {heel}"), solver={"rtol": 1e-12, "max_it": 2000})
+        c = replace_case(_wedge(f"heel_deg = {heel}"), solver={"rtol": 1e-12,
+                                                            "position_rtol": 1e-12,
+                                                            "max_it": 2000})
         sim = Simulation(c, comm_self)
         sim.initialise()
         runs.append(np.array([(i.fx, i.fy) for i in (sim.step() for _ in range(30))]))

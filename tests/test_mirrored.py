@@ -88,7 +88,9 @@ def test_mirrored_upright_entry_has_no_side_force(comm_self):
     larger."""
     side = {}
     for arrangement in ("mirrored", "uniform"):
-        c = replace_case(_case(arrangement), solver={"rtol": 1e-12, "max_it": 2000})
+        c = replace_case(_case(arrangement), solver={"rtol": 1e-12,
+                                                            "position_rtol": 1e-12,
+                                                            "max_it": 2000})
         sim = Simulation(c, comm_self)
         sim.initialise()
         f = np.array([(i.fx, i.fy) for i in (sim.step() for _ in range(40))])

@@ -150,10 +150,10 @@ def test_solver_failure_stops_with_exit_3(tmp_path):
 def test_restart_on_two_ranks_from_serial_checkpoint(tmp_path, comm_self):
     """A serial checkpoint continued on 2 ranks agrees with the serial run within the KSP
     tolerance (1e-10 here): force within 1e-5 relative."""
-    text = _case_text(40 * DT, extra="[solver]\nrtol = 1e-10")
+    text = _case_text(40 * DT, extra="[solver]\nrtol = 1e-10\nposition_rtol = 1e-10")
     (tmp_path / "c.toml").write_text(text)
     assert run_case(parse_case(text), comm_self, str(tmp_path / "ref.h5"), Log(0, 0)) == 0
-    part = _case_text(20 * DT, extra="[solver]\nrtol = 1e-10")
+    part = _case_text(20 * DT, extra="[solver]\nrtol = 1e-10\nposition_rtol = 1e-10")
     assert run_case(parse_case(part), comm_self, str(tmp_path / "run.h5"), Log(0, 0)) == 0
     proc = _spawn(tmp_path, ["c.toml", "-o", "run.h5", "--restart", "run.ckpt.h5", "-q"], mpi=2)
     _, err = proc.communicate(timeout=180)

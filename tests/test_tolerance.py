@@ -1,6 +1,7 @@
-"""The default KSP tolerance is loose enough to be cheap and tight enough not to matter: the
-force and the body pressure of a short wedge entry stay within 0.1 % of a solve to 1e-10
-(scripts/bench_tolerance.py measured the same on the 45 deg case at 10 and 5 mm)."""
+"""The default KSP tolerances are loose enough to be cheap and tight enough not to matter: the
+force and the body pressure of a short wedge entry stay within 0.1 % of solves to 1e-10
+(scripts/bench_tolerance.py measured the same on the 45 deg case at 10 and 5 mm), with the
+position correction's solve ([solver] position_rtol) looser than the pressure's."""
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -12,15 +13,15 @@ from tests_helpers import small_wedge_toml
 
 
 def _run(case, steps):
-    """Per-step force, KSP iterations and preconditioner set-ups; the body pressure at the end
-    (by gid)."""
+    """Per-step force, KSP iterations (both solves) and preconditioner set-ups; the body
+    pressure at the end (by gid)."""
     sim = Simulation(case, MPI.COMM_SELF)
     sim.initialise()
     fy, its, built = [], [], []
     for _ in range(steps):
         info = sim.step()
         fy.append(info.fy)
-        its.append(info.iterations)
+        its.append(info.iterations + info.ppe.position_iterations)
         built.append(info.ppe.rebuilt)
     P = sim.parts
     body = P["kind"] == BODY
@@ -40,15 +41,18 @@ def tight():
     125 steps: the reference of both tests (the second reads its first 75 steps)."""
     case = _case()
     assert case.solver.amg_reuse == 1
-    return _run(replace_case(case, solver={"rtol": 1e-10}), round(case.time.t_end / case.time.dt))
+    assert case.mps.position_correction > 0
+    return _run(replace_case(case, solver={"rtol": 1e-10, "position_rtol": 1e-10}),
+                round(case.time.t_end / case.time.dt))
 
 
-@pytest.mark.parametrize("rtol", [Solver().rtol])
-def test_default_tolerance_matches_a_tight_solve(rtol, tight):
+@pytest.mark.parametrize("rtol,position_rtol", [(Solver().rtol, Solver().position_rtol)])
+def test_default_tolerance_matches_a_tight_solve(rtol, position_rtol, tight):
     case = _case()
     steps = round(case.time.t_end / case.time.dt)
     fy_ref, p_ref, its_ref, _ = tight
-    fy, p, its, _ = _run(replace_case(case, solver={"rtol": rtol}), steps)
+    fy, p, its, _ = _run(replace_case(case, solver={"rtol": rtol,
+                                                    "position_rtol": position_rtol}), steps)
     assert len(fy_ref) == steps
     assert fy_ref[-1] > 0 and p_ref.max() > 0
     assert np.abs(fy - fy_ref).max() <= 1e-3 * np.abs(fy_ref).max()
@@ -61,7 +65,8 @@ def test_reused_preconditioner_gives_the_same_solution_with_fewer_setups(tight):
     row permutation, preconditions later steps; at a tight tolerance the force is the same
     (over the first 75 steps, 0.03 s, against the amg_reuse = 1 run)."""
     steps = 75
-    case = replace_case(_case(), solver={"rtol": 1e-10, "amg_reuse": 4})
+    case = replace_case(_case(), solver={"rtol": 1e-10, "position_rtol": 1e-10,
+                                         "amg_reuse": 4})
     fy4, _, _, built = _run(case, steps)
     fy1, built1 = tight[0][:steps], tight[3][:steps]
     built4 = built.sum()
@@ -79,7 +84,8 @@ def test_hierarchy_on_the_short_range_matrix_gives_the_same_solution(tight):
     steps = 75
     case = _case()
     assert case.solver.amg_drop > 0
-    fy0, _, its0, _ = _run(replace_case(case, solver={"rtol": 1e-10, "amg_drop": 0.0}), steps)
+    fy0, _, its0, _ = _run(replace_case(case, solver={"rtol": 1e-10, "position_rtol": 1e-10,
+                                                      "amg_drop": 0.0}), steps)
     fy, its = tight[0][:steps], tight[2][:steps]
     assert np.abs(fy0 - fy).max() <= 1e-6 * np.abs(fy).max()
     assert its.mean() > its0.mean()

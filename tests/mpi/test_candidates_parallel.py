@@ -81,7 +81,7 @@ surface_fade = "sparse"
                               "amg_reuse", "mirrors+sparse"])
 def test_candidates_match_serial(mps, reuse):
     case = parse_case(small_wedge_toml(45.0, t_end=0.02, extra=mps).replace(
-        "[output]", "[solver]\nrtol = 1e-12\nmax_it = 2000\n[output]"))
+        "[output]", "[solver]\nrtol = 1e-12\nposition_rtol = 1e-12\nmax_it = 2000\n[output]"))
     case = replace_case(case, solver={"amg_reuse": reuse})
     fy_par, parts_par = _run(case, WORLD, 50)
     ref = _run(case, MPI.COMM_SELF, 50) if WORLD.rank == 0 else None

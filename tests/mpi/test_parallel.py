@@ -19,7 +19,7 @@ WORLD = MPI.COMM_WORLD
 
 # Tight KSP tolerance: the runs then differ by the partition-dependent round-off of AMG and of
 # the reductions only; over N steps this stays far below 1e-6 of the force scale.
-TIGHT = {"rtol": 1e-12, "max_it": 2000}
+TIGHT = {"rtol": 1e-12, "position_rtol": 1e-12, "max_it": 2000}
 
 
 def _run(case, comm, steps):
