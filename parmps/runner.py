@@ -216,8 +216,11 @@ def _record(sim: Simulation, w: _Writer, info: StepInfo, ckpt: str) -> None:
 def _progress(info: StepInfo, case: Case, elapsed: float, done: int, n_steps: int) -> str:
     eta = elapsed / done * (n_steps - info.step) if done else float("inf")
     force = f"  Fy {info.fy:10.2f} N/m" if case.wedge is not None else ""
+    # the pressure solve's iterations, + the position correction's
+    ksp = f"{info.iterations:3d}" + (f"+{info.ppe.position_iterations}"
+                                     if info.ppe.position_iterations else "")
     return (f"step {info.step:6d}  t {info.t:.4f} s  dt {case.time.dt:.2e}  "
-            f"ksp {info.iterations:3d}  |u|max {info.max_speed:6.3f} m/s{force}  "
+            f"ksp {ksp}  |u|max {info.max_speed:6.3f} m/s{force}  "
             f"wall {format_hms(elapsed)}  eta {format_hms(eta)}")
 
 
