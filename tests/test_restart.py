@@ -47,6 +47,30 @@ def test_restart_is_bit_for_bit_serially(tmp_path, comm_self):
         assert np.array_equal(fa["snapshots/000040/xy"][:], fb["snapshots/000040/xy"][:])
 
 
+def test_checkpoint_carries_the_position_correction_potential(tmp_path, comm_self):
+    """The position correction's last potential (the next solve's initial guess) is part of
+    the state: in the checkpoint of a run with the correction (by gid, finite, not all zero
+    once the wedge presses the water), absent without it, and a non-finite one rejected."""
+    from parmps.checkpoint import write_checkpoint
+    from parmps.config import CaseError
+
+    assert run_case(parse_case(_case_text(20 * DT)), comm_self, str(tmp_path / "pc.h5"),
+                    Log(0, 0)) == 0
+    state = read_checkpoint(str(tmp_path / "pc.ckpt.h5"))
+    phi = state["parts"]["phi"]
+    assert len(phi) == len(state["parts"]["gid"]) and np.isfinite(phi).all()
+    assert np.abs(phi).max() > 0
+    off = _case_text(20 * DT, "[mps]\nposition_correction = 0")
+    assert run_case(parse_case(off), comm_self, str(tmp_path / "off.h5"), Log(0, 0)) == 0
+    assert "phi" not in read_checkpoint(str(tmp_path / "off.ckpt.h5"))["parts"]
+    parts = {**state["parts"], "phi": phi.copy()}
+    parts["phi"][0] = np.inf
+    path = str(tmp_path / "inf.ckpt.h5")
+    write_checkpoint(path, parts, 20, 20 * DT, np.zeros(2), np.zeros(2), "x", 1)
+    with pytest.raises(CaseError, match="non-finite values in phi"):
+        read_checkpoint(path)
+
+
 def test_free_heave_restart_is_bit_for_bit_serially(tmp_path, comm_self):
     """The checkpoint carries the body's state: a free-falling wedge restarted at step 20
     gives the same force, velocity and position histories bit for bit."""
