@@ -179,6 +179,25 @@ def run_case(name: str, ranks: int, t_end: float, results: str) -> int:
     return code
 
 
+def work(name: str, t_end: float) -> float:
+    """A case's cost in fluid particle-steps (its water blocks over the spacing squared, times
+    its steps with the settling ones), for the remaining time estimate; 0 if unreadable."""
+    from parmps.config import load_case
+
+    try:
+        c = load_case(os.path.join(ROOT, "cases", f"{name}.toml"))
+    except Exception:        # the run itself names what is wrong with the file
+        return 0.0
+    area = sum((b.x[1] - b.x[0]) * (b.y[1] - b.y[0]) for b in c.water)
+    return area / c.domain.spacing ** 2 * (t_end + c.time.settle) / c.time.dt
+
+
+def _left(rate: float, works: list[float]) -> str:
+    """'about 2 h 05 min left' from seconds per unit of work and the remaining cases' work."""
+    m = round(rate * sum(works) / 60)
+    return f"about {m // 60} h {m % 60:02d} min left" if m >= 60 else f"about {m} min left"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the requested cases, then the report; returns 0 if every case finished."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -208,13 +227,25 @@ def main(argv: list[str] | None = None) -> int:
                     else os.path.join(results, "report"))
     print(f"validation: {len(names)} case(s) on {a.ranks} rank(s) -> {results}", flush=True)
     failed = []
-    for name in names:
-        code = run_case(name, a.ranks, a.t_end if a.t_end is not None else CASES[name], results)
+    t_ends = {n: a.t_end if a.t_end is not None else CASES[n] for n in names}
+    works = {n: work(n, t_ends[n]) for n in names}
+    spent = done = 0.0          # wall time and work of the cases run (not skipped) so far
+    for k, name in enumerate(names):
+        t0 = time.perf_counter()
+        code = run_case(name, a.ranks, t_ends[name], results)
         if code == EXIT_INTERRUPTED:
             print("validation interrupted; run again to continue", flush=True)
             return EXIT_INTERRUPTED
         if code:
             failed.append(name)
+        wall = time.perf_counter() - t0
+        if wall > 5.0:           # it ran (a skipped case takes well under a second)
+            spent, done = spent + wall, done + works[name]
+        if k + 1 < len(names) and spent > 0 and done > 0:
+            print(f"  {k + 1} of {len(names)} cases done, "
+                  + _left(spent / done, [works[n] for n in names[k + 1:]])
+                  + " at this run's pace"
+                  + ("" if a.cases else " (and about 5 min of cost benchmark)"), flush=True)
     cost = os.path.join(results, "cost.json")
     if not a.cases and not os.path.isfile(cost):
         print("cost: scripts/bench.py, the default's and the classic scheme's 5 mm step",
