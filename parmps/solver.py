@@ -37,7 +37,7 @@ from .mirror import image_guard, reflect_into_fluid, tank_mirrors
 from .neighbors import cell_order, neighbor_lists_laplacian, subset_lists
 from .ppe import PressureSolver, log_event
 from .projection import Local, ProjectionPhases
-from .results import OPTIONAL_CHECKPOINT_FIELDS
+from .results import CHECKPOINT_FIELDS, OPTIONAL_CHECKPOINT_FIELDS
 from .schemes import DIVERGENCES, GRADIENTS, SOURCES
 from .sensors import gauge_points, partial_sums, readings
 from .shifting import DIFFUSION, MAX_SHIFT, concentration_norm, neighbourhood_velocity, shift
@@ -477,10 +477,8 @@ class Simulation(ProjectionPhases):
         """The particles on rank 0 (``decomp.gather``): a snapshot's fields, or with ``state``
         also what a checkpoint carries besides them (``results.OPTIONAL_CHECKPOINT_FIELDS``)."""
         P = self.parts
-        keys = ["gid", "kind", "x", "u", "p", "surface", "an"]
-        if state:
-            keys += [k for k in OPTIONAL_CHECKPOINT_FIELDS if k in P]
-        return self.decomp.gather({k: P[k] for k in keys})
+        keys = CHECKPOINT_FIELDS + (OPTIONAL_CHECKPOINT_FIELDS if state else ())
+        return self.decomp.gather({k: P[k] for k in keys if k in P})
 
     def destroy(self) -> None:
         self.ppe.destroy()
